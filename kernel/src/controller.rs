@@ -255,6 +255,8 @@ impl Sim<'_> {
         if state != old_state {
             r.state = state;
             r.since = t;
+            self.occupancy[old_state.index()] -= 1;
+            self.occupancy[state.index()] += 1;
             let was_wait = old_state == State::Wait;
             let is_wait = state == State::Wait;
             if was_wait != is_wait {

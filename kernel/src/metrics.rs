@@ -1,15 +1,21 @@
 //! The paper's measures, eqs. 9 to 11, and the per-tick series behind
-//! Figs. 5 to 8. F(t) is sampled at every control tick t_k = k dt,
-//! k = 1..T, taking the value after every event at that instant.
+//! Figs. 5 to 8 and the mean-field comparison. F(t) and the state counts are
+//! sampled at every control tick t_k = k dt, k = 1..T, taking the value
+//! after every event at that instant.
 
 use crate::energy::Ledger;
 use serde::{Deserialize, Serialize};
 
-/// Per-tick F(t) and cumulative avoidances per robot (m_v(t)).
+/// Robots in each state, indexed like [`crate::world::State::ALL`].
+pub type Occupancy = [u32; 6];
+
+/// Per-tick F(t), cumulative avoidances per robot (m_v(t)) and the number
+/// of robots in each state.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Series {
     pub food: Vec<f64>,
     pub m_v: Vec<f64>,
+    pub occupancy: Vec<Occupancy>,
 }
 
 /// Accumulates eq. 9's sum tick by tick as the clock advances.
@@ -38,6 +44,7 @@ impl TickSampler {
                 Series {
                     food: Vec::with_capacity(cap),
                     m_v: Vec::with_capacity(cap),
+                    occupancy: Vec::with_capacity(cap),
                 }
             }),
         }
@@ -45,31 +52,32 @@ impl TickSampler {
 
     /// Samples every tick strictly before `t` (ticks at `t` wait until all
     /// events at `t` are applied). Call before the ledger advances to `t`.
-    pub fn before(&mut self, t: f64, ledger: &Ledger) {
+    pub fn before(&mut self, t: f64, ledger: &Ledger, occupancy: &Occupancy) {
         while self.next <= self.last {
             let tk = self.next as f64 * self.dt;
             if tk >= t {
                 break;
             }
-            self.sample(ledger.food_at(tk), ledger.avoidances);
+            self.sample(ledger.food_at(tk), ledger.avoidances, occupancy);
             self.next += 1;
         }
     }
 
     /// Samples the remaining ticks (up to and including T) at the end.
-    pub fn finish(&mut self, ledger: &Ledger) {
+    pub fn finish(&mut self, ledger: &Ledger, occupancy: &Occupancy) {
         while self.next <= self.last {
             let tk = self.next as f64 * self.dt;
-            self.sample(ledger.food_at(tk), ledger.avoidances);
+            self.sample(ledger.food_at(tk), ledger.avoidances, occupancy);
             self.next += 1;
         }
     }
 
-    fn sample(&mut self, food: f64, avoidances: u64) {
+    fn sample(&mut self, food: f64, avoidances: u64, occupancy: &Occupancy) {
         self.deviation_sum += (self.desired - food).abs();
         if let Some(s) = &mut self.series {
             s.food.push(food);
             s.m_v.push(avoidances as f64 / self.n_robots);
+            s.occupancy.push(*occupancy);
         }
     }
 
@@ -110,10 +118,13 @@ mod tests {
         };
         let l = Ledger::new(&cfg);
         let mut s = TickSampler::new(100, 0.1, 20.0, 15, true);
-        s.before(5.0, &l);
-        s.finish(&l);
+        let occ = [15, 0, 0, 0, 0, 0];
+        s.before(5.0, &l, &occ);
+        s.finish(&l, &occ);
         assert!((s.v_f() - 15.0).abs() < 1e-12);
-        assert_eq!(s.take_series().unwrap().food.len(), 100);
+        let series = s.take_series().unwrap();
+        assert_eq!(series.food.len(), 100);
+        assert!(series.occupancy.iter().all(|o| *o == occ));
     }
 
     #[test]

@@ -10,7 +10,7 @@ use crate::allocation::{Observables, Policy};
 use crate::config::Config;
 use crate::energy::Ledger;
 use crate::event_queue::{Calendar, Event, EventKey};
-use crate::metrics::{energy_efficiency, mean_avoidances, Series, TickSampler};
+use crate::metrics::{energy_efficiency, mean_avoidances, Occupancy, Series, TickSampler};
 use crate::trace::{FoodRecord, Header, Record, Segment, Summary, TraceSink, VERSION};
 use crate::world::{State, World};
 
@@ -26,7 +26,7 @@ const MAX_EVENTS_PER_ROBOT_SECOND: f64 = 200.0;
 /// Options that change what a run records, never what it computes.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct RunOptions {
-    /// Keep F(t) and m_v(t) at every control tick.
+    /// Keep F(t), m_v(t) and the state counts at every control tick.
     pub series: bool,
     /// Re-verify the world after every event (slow; for tests): the Wait
     /// count the policies see (N_w of eq. 5), non-overlap, walls, ledger.
@@ -73,6 +73,8 @@ pub(crate) struct Sim<'a> {
     /// The event being applied: decides which ticks are already drawn.
     pub now: EventKey,
     pub n_wait: usize,
+    /// Robots in each state (`State::index`), for the occupancy series.
+    pub occupancy: Occupancy,
     /// Robots to re-predict once the current event is applied.
     pub touched: Vec<usize>,
     /// F's level or slope, or the policy's inputs, changed during this event.
@@ -141,6 +143,11 @@ impl<'a> Sim<'a> {
                 slot: 0,
             },
             n_wait: n,
+            occupancy: {
+                let mut o = [0; 6];
+                o[State::Wait.index()] = n as u32;
+                o
+            },
             touched: Vec::with_capacity(n),
             inputs_changed: false,
             level_floor: f64::INFINITY,
@@ -254,7 +261,7 @@ impl<'a> Sim<'a> {
                 self.predict(key.slot);
                 continue;
             }
-            self.ticks.before(key.t, &self.ledger);
+            self.ticks.before(key.t, &self.ledger, &self.occupancy);
             self.ledger.advance(key.t);
             self.events += 1;
             let cap = MAX_EVENTS_PER_ROBOT_SECOND * self.world.robots.len() as f64 * (key.t + 10.0);
@@ -305,6 +312,12 @@ impl<'a> Sim<'a> {
         let waiting = robots.iter().filter(|r| r.state == State::Wait).count();
         if waiting != self.n_wait || self.observables().n_wait != waiting {
             return Err(format!("N_w is {} but {waiting} robots wait", self.n_wait));
+        }
+        for s in State::ALL {
+            let count = robots.iter().filter(|r| r.state == s).count();
+            if count != self.occupancy[s.index()] as usize {
+                return Err(format!("occupancy of {} is off", s.name()));
+            }
         }
         if self.ledger.n_active != robots.len() - waiting {
             return Err("active count disagrees with the states".into());
@@ -376,7 +389,7 @@ impl<'a> Sim<'a> {
                 }));
             }
         }
-        self.ticks.finish(&self.ledger);
+        self.ticks.finish(&self.ledger, &self.occupancy);
         let summary = Summary {
             v_f: self.ticks.v_f(),
             e_e: energy_efficiency(self.ledger.energy, self.ledger.collected()),

@@ -32,6 +32,11 @@ impl State {
         State::Deposit,
     ];
 
+    /// Position in [`State::ALL`], for per-state tables.
+    pub fn index(self) -> usize {
+        self as usize
+    }
+
     /// Lower-case name, as in traces.
     pub fn name(self) -> &'static str {
         match self {

@@ -1,4 +1,33 @@
-//! The mean-field (macroscopic) model of state occupancy for each policy.
+//! `model`: a mean-field (macroscopic) model of the foraging swarm, in the
+//! style of Lerman & Galstyan (2002) and Liu & Winfield (2010).
 //!
-//! Not built yet (issue 5): it will call the policy formulas in
-//! `kernel::allocation` rather than copy them.
+//! It predicts, without simulating robots, how many robots are in each of
+//! Fig. 1's states over time and how much food the nest holds, for RTSM,
+//! ARTM and FRTM, from the very parameters the simulator uses. Every rate
+//! is derived from geometry (docs/model.md §12); none is fitted to
+//! simulation output. The policies' formulas are `kernel::allocation`'s.
+//!
+//! Module map, one concept each:
+//! - [`geometry`]: travel-time laws by quadrature over the arena.
+//! - [`trip`]: one trip's state law by age.
+//! - [`encounter`]: avoidance rates from kinetic theory.
+//! - [`harvest`]: the sighting rate, items near the nest being taken first.
+//! - [`classes`]: exponent and threshold classes; ARTM's transfer matrix.
+//! - [`future`]: the distributed-delay integrator.
+//! - [`noise`]: expectations over Gaussian noise.
+//! - [`solver`]: the tick-by-tick equations.
+//! - [`finite`]: the same rates for a finite swarm, sampled.
+//! - [`validation`]: the model beside a simulated ensemble.
+
+pub mod classes;
+pub mod encounter;
+pub mod finite;
+pub mod future;
+pub mod geometry;
+pub mod harvest;
+pub mod noise;
+pub mod solver;
+pub mod trip;
+pub mod validation;
+
+pub use solver::{solve, Options, Solution};

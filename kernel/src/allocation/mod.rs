@@ -45,7 +45,13 @@ pub fn p_sigmoid(s: f64, theta: f64, n: u32) -> f64 {
 /// RTSM threshold, eq. 5: theta = (N_T - N_w) / L + m / N_T, the traffic
 /// flow density of eq. 4 plus the windowed avoidance count per robot.
 pub fn rtsm_theta(n_total: usize, n_wait: usize, arena_side: f64, m: u64) -> f64 {
-    (n_total - n_wait) as f64 / arena_side + m as f64 / n_total as f64
+    rtsm_theta_real(n_total as f64, n_wait as f64, arena_side, m as f64)
+}
+
+/// Eq. 5 on real-valued counts, as the mean-field model has them (expected
+/// N_w and m). Same arithmetic as [`rtsm_theta`], which calls it.
+pub fn rtsm_theta_real(n_total: f64, n_wait: f64, arena_side: f64, m: f64) -> f64 {
+    (n_total - n_wait) / arena_side + m / n_total
 }
 
 /// What a policy may observe about the swarm when a robot decides.

@@ -1,0 +1,322 @@
+//! The rate equations for a finite swarm: the same classes, trip legs and
+//! rates as `solver`, but N_T whole robots that draw their decisions, trips,
+//! avoidances and threshold noise at random, tick by tick.
+//!
+//! The deterministic equations describe an infinitely large swarm, all of
+//! whose robots respond to one F. A swarm of 15 does not: its F moves by
+//! whole items, its robots leave one by one, and runs drift out of phase
+//! with each other, so the ensemble mean of a finite swarm is not the
+//! solution of the mean equations when those are nonlinear and delayed.
+//! Sampling the same rates for 15 robots separates that finite-size effect
+//! from the errors of the rates themselves (docs/model.md §12). Nothing
+//! here is spatial: trips are drawn from the laws of `geometry` and
+//! `trip`, avoidances from the encounter rates of `encounter`.
+
+use crate::encounter::Encounters;
+use crate::geometry::{TickPmf, TravelLaws};
+use crate::solver::Feedback;
+use crate::trip::{Start, TripLegs};
+use kernel::allocation::{
+    artm_activity, artm_step, p_sigmoid, p_threshold, rtsm_theta_real, stimulus,
+};
+use kernel::world::State;
+use kernel::{Config, PolicyKind};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Poisson, StandardNormal};
+
+/// The random streams of one finite run, one per purpose.
+struct Streams {
+    exponents: ChaCha8Rng,
+    decisions: ChaCha8Rng,
+    trips: ChaCha8Rng,
+    avoidances: ChaCha8Rng,
+    thresholds: ChaCha8Rng,
+}
+
+impl Streams {
+    fn new(seed: u64) -> Self {
+        let stream = |purpose: u64| {
+            let mut r = ChaCha8Rng::seed_from_u64(seed);
+            r.set_stream(purpose);
+            r
+        };
+        Self {
+            exponents: stream(1),
+            decisions: stream(2),
+            trips: stream(3),
+            avoidances: stream(4),
+            thresholds: stream(5),
+        }
+    }
+}
+
+/// Draws from a tick law by its cumulative sums.
+struct Draw {
+    cdf: Vec<f64>,
+}
+
+impl Draw {
+    fn new(pmf: &TickPmf) -> Self {
+        let mut acc = 0.0;
+        Self {
+            cdf: pmf
+                .p
+                .iter()
+                .map(|p| {
+                    acc += p;
+                    acc
+                })
+                .collect(),
+        }
+    }
+
+    fn sample(&self, rng: &mut ChaCha8Rng) -> usize {
+        let u = rng.random::<f64>() * self.cdf.last().copied().unwrap_or(1.0);
+        self.cdf
+            .partition_point(|c| *c <= u)
+            .min(self.cdf.len() - 1)
+    }
+}
+
+/// One robot of a finite run.
+struct Robot {
+    n: u32,
+    theta: f64,
+    state: State,
+    /// First tick at which a waiting robot may draw.
+    eligible: usize,
+    first_trip: bool,
+}
+
+/// One finite run's curves, every `stride` ticks.
+pub struct FiniteRun {
+    pub occupancy: [Vec<f64>; 6],
+    pub food: Vec<f64>,
+    pub m_v: Vec<f64>,
+    pub v_f: f64,
+    pub e_e: f64,
+    pub m_v_final: f64,
+}
+
+/// Runs the finite model once with `seed`, using the rates `fb` (the
+/// deterministic solution's self-consistent ones, so both share them).
+pub fn run(cfg: &Config, policy: PolicyKind, fb: Feedback, stride: usize, seed: u64) -> FiniteRun {
+    let laws = TravelLaws::new(cfg);
+    let enc = Encounters::new(cfg, &laws);
+    let legs = TripLegs::new(cfg, &laws, fb);
+    let (exit_rim, exit_start) = (Draw::new(&legs.exit_rim), Draw::new(&legs.exit_start));
+    let (delivery, homing) = (Draw::new(&legs.delivery), Draw::new(&legs.homing));
+    let unseen = legs.search.survival(legs.timeout);
+    let mut rng = Streams::new(seed);
+
+    let steps = cfg.mission_steps as usize;
+    let stride = stride.max(1);
+    let t1 = cfg.t1_steps as usize;
+    let n_total = cfg.n_robots;
+    let theta0 = match policy {
+        PolicyKind::Artm => cfg.artm.theta0,
+        PolicyKind::Frtm => cfg.frtm.theta,
+        PolicyKind::Rtsm => f64::NAN,
+    };
+    let mut robots: Vec<Robot> = (0..n_total)
+        .map(|_| Robot {
+            n: rng.exponents.random_range(cfg.n_min..=cfg.n_max),
+            theta: theta0,
+            state: State::Wait,
+            // Robots on the lattice have waited since t = 0: they draw
+            // from the first tick after T1.
+            eligible: t1 + 1,
+            first_trip: true,
+        })
+        .collect();
+    // Scheduled state changes by tick: (robot, new state).
+    let horizon =
+        steps + legs.timeout + legs.delivery.p.len() + legs.homing.p.len() + legs.deposit + 2;
+    let mut calendar: Vec<Vec<(usize, State)>> = vec![Vec::new(); horizon + 1];
+    let mut counts = [0usize; 6];
+    counts[State::Wait.index()] = n_total;
+
+    let mut out = FiniteRun {
+        occupancy: Default::default(),
+        food: Vec::with_capacity(steps / stride),
+        m_v: Vec::with_capacity(steps / stride),
+        v_f: 0.0,
+        e_e: 0.0,
+        m_v_final: 0.0,
+    };
+    let mut food = cfg.initial_food;
+    let (mut avoidances, mut unreported, mut m_window) = (0u64, 0.0f64, 0.0f64);
+    let (mut credited, mut deviation) = (0u64, 0.0);
+    let mut last_departures = (0usize, 0usize);
+
+    for k in 1..=steps {
+        let mobile: usize = State::ALL
+            .iter()
+            .filter(|s| s.is_mobile())
+            .map(|s| counts[s.index()])
+            .sum();
+        let standing = counts[State::Wait.index()] + counts[State::Deposit.index()];
+        let searching = counts[State::Search.index()];
+
+        // Scheduled changes during (t_{k-1}, t_k].
+        let mut arrivals = 0usize;
+        for (i, to) in std::mem::take(&mut calendar[k]) {
+            let r = &mut robots[i];
+            counts[r.state.index()] -= 1;
+            counts[to.index()] += 1;
+            if to == State::Deposit || (to == State::Wait && r.state == State::Return) {
+                arrivals += 1;
+            }
+            if to == State::Wait {
+                if r.state == State::Deposit {
+                    food += 1.0;
+                    credited += 1;
+                }
+                r.eligible = k + t1;
+            }
+            r.state = to;
+        }
+
+        // Costs and avoidances, with the rates of `encounter`.
+        let expected = cfg.control_period
+            * enc.rate(mobile as f64, searching as f64, standing as f64)
+            + enc.at_nest(
+                last_departures.0 as f64,
+                last_departures.1 as f64,
+                arrivals as f64,
+                standing as f64,
+            );
+        let avoid = if expected > 0.0 {
+            Poisson::new(expected)
+                .map(|p| p.sample(&mut rng.avoidances) as u64)
+                .unwrap_or(0)
+        } else {
+            0
+        };
+        let active = (n_total - counts[State::Wait.index()]) as f64;
+        food -= (cfg.robot_cost_per_step * active + cfg.swarm_cost_per_step) / cfg.food_energy;
+        food -= avoid as f64 * cfg.avoidance_cost / cfg.food_energy;
+        avoidances += avoid;
+        unreported += avoid as f64;
+        let out_there = mobile.max(arrivals);
+        if out_there > 0 {
+            let reported = unreported * arrivals as f64 / out_there as f64;
+            m_window += reported;
+            unreported -= reported;
+        }
+
+        // Decisions at t_k, robot by robot, as in the kernel.
+        let s = stimulus(cfg.desired_food, food);
+        let mut departures = (0usize, 0usize);
+        if s > 0.0 && food <= cfg.buffer_food {
+            for i in 0..robots.len() {
+                if robots[i].state != State::Wait || k < robots[i].eligible {
+                    continue;
+                }
+                let n_wait = counts[State::Wait.index()];
+                let r = &robots[i];
+                let p = match policy {
+                    PolicyKind::Rtsm => p_sigmoid(
+                        s,
+                        rtsm_theta_real(n_total as f64, n_wait as f64, cfg.arena_side, m_window),
+                        r.n,
+                    ),
+                    PolicyKind::Artm | PolicyKind::Frtm => p_threshold(s, r.theta, r.n),
+                };
+                if rng.decisions.random::<f64>() >= p {
+                    continue;
+                }
+                let start = if r.first_trip {
+                    departures.1 += 1;
+                    Start::Lattice
+                } else {
+                    departures.0 += 1;
+                    Start::Rim
+                };
+                let exit = match start {
+                    Start::Rim => exit_rim.sample(&mut rng.trips),
+                    Start::Lattice => exit_start.sample(&mut rng.trips),
+                };
+                // The first tick out whose survival falls below a uniform draw.
+                let u: f64 = rng.trips.random();
+                let sighting = exit + unseen.partition_point(|s| *s >= u);
+                let plan: Vec<(usize, State)> = if sighting <= legs.timeout {
+                    let delivered = sighting + legs.capture;
+                    let home = delivered + delivery.sample(&mut rng.trips);
+                    let mut plan = Vec::with_capacity(4);
+                    if legs.capture > 0 {
+                        plan.push((sighting, State::Capture));
+                    }
+                    plan.push((delivered, State::Delivery));
+                    plan.push((home, State::Deposit));
+                    plan.push((home + legs.deposit, State::Wait));
+                    plan
+                } else {
+                    let home = legs.timeout + homing.sample(&mut rng.trips);
+                    vec![(legs.timeout, State::Return), (home, State::Wait)]
+                };
+                counts[State::Wait.index()] -= 1;
+                counts[State::Search.index()] += 1;
+                let r = &mut robots[i];
+                r.state = State::Search;
+                r.first_trip = false;
+                for (age, to) in plan {
+                    // Zero-length legs collapse onto the next tick.
+                    calendar[(k + age.max(1)).min(horizon)].push((i, to));
+                }
+            }
+        }
+        last_departures = departures;
+
+        // The T3 window closes after the decisions of its instant.
+        if cfg.t3_steps > 0 && k as u64 % cfg.t3_steps == 0 {
+            m_window = 0.0;
+            if policy == PolicyKind::Artm {
+                let a = artm_activity(cfg.desired_food, food);
+                for r in &mut robots {
+                    let xi: f64 = StandardNormal.sample(&mut rng.thresholds);
+                    r.theta = artm_step(&cfg.artm, r.theta, a, xi);
+                }
+            }
+        }
+
+        deviation += (cfg.desired_food - food).abs();
+        if k % stride == 0 {
+            for s in State::ALL {
+                out.occupancy[s.index()].push(counts[s.index()] as f64);
+            }
+            out.food.push(food);
+            out.m_v.push(avoidances as f64 / n_total as f64);
+        }
+    }
+    out.v_f = deviation / steps as f64;
+    out.e_e = if credited > 0 {
+        food / credited as f64
+    } else {
+        0.0
+    };
+    out.m_v_final = avoidances as f64 / n_total as f64;
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::solver::{solve, Options};
+
+    #[test]
+    fn robots_are_conserved_and_runs_are_reproducible() {
+        let cfg = Config::default();
+        for policy in PolicyKind::ALL {
+            let sol = solve(&cfg, policy, Options::default());
+            let a = run(&cfg, policy, sol.feedback, 10, 7);
+            let b = run(&cfg, policy, sol.feedback, 10, 7);
+            assert_eq!(a.food, b.food);
+            for j in 0..a.food.len() {
+                let total: f64 = a.occupancy.iter().map(|o| o[j]).sum();
+                assert_eq!(total, 15.0);
+            }
+        }
+    }
+}

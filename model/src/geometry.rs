@@ -1,0 +1,329 @@
+//! Travel-time laws from the arena's geometry, by deterministic quadrature.
+//!
+//! Every distance the model needs (leaving the nest, carrying an item home,
+//! coming home empty-handed) is a straight leg at `robot_speed`, so its law
+//! is the law of a distance between a start point and the nest circle. The
+//! start points are spread uniformly over a region (docs/model.md §12 says
+//! which region for which leg); the law is computed on a regular midpoint
+//! grid, not by sampling, so it is the same on every call and machine.
+
+use kernel::Config;
+
+/// A probability mass function over whole control ticks: `p[k]` is the
+/// probability that a delay lasts `k` ticks.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TickPmf {
+    pub p: Vec<f64>,
+}
+
+impl TickPmf {
+    /// A delay of exactly `k` ticks.
+    pub fn fixed(k: usize) -> Self {
+        let mut p = vec![0.0; k + 1];
+        p[k] = 1.0;
+        Self { p }
+    }
+
+    /// The law of `durations` (seconds, equally weighted), rounded to the
+    /// nearest tick of length `dt`.
+    pub fn from_durations(durations: impl Iterator<Item = f64>, dt: f64) -> Self {
+        let mut p: Vec<f64> = Vec::new();
+        let mut n = 0usize;
+        for d in durations {
+            let k = (d / dt).round().max(0.0) as usize;
+            if p.len() <= k {
+                p.resize(k + 1, 0.0);
+            }
+            p[k] += 1.0;
+            n += 1;
+        }
+        assert!(n > 0, "a travel law needs at least one start point");
+        p.iter_mut().for_each(|x| *x /= n as f64);
+        Self { p }
+    }
+
+    /// The law of this delay plus `extra` seconds, the extra split between
+    /// the two neighbouring whole ticks so that its mean is kept exactly.
+    pub fn delayed(&self, extra: f64, dt: f64) -> Self {
+        let ticks = (extra / dt).max(0.0);
+        let whole = ticks.floor() as usize;
+        let frac = ticks - whole as f64;
+        let mut p = vec![0.0; self.p.len() + whole + 1];
+        for (k, x) in self.p.iter().enumerate() {
+            p[k + whole] += x * (1.0 - frac);
+            p[k + whole + 1] += x * frac;
+        }
+        Self { p }
+    }
+
+    /// Mean delay in ticks.
+    pub fn mean(&self) -> f64 {
+        self.p.iter().enumerate().map(|(k, p)| k as f64 * p).sum()
+    }
+
+    /// P(delay > k).
+    pub fn survival(&self, k: usize) -> f64 {
+        self.p.iter().skip(k + 1).sum()
+    }
+}
+
+/// Grid points per side of the square quadrature grids; headings per circle.
+const GRID: usize = 240;
+const HEADINGS: usize = 720;
+
+/// The nest in coordinates centred on it.
+struct Nest {
+    radius: f64,
+}
+
+impl Nest {
+    /// Length of the part of the ray from `p` (relative to the centre)
+    /// along the unit heading `u` that lies inside the circle of radius `r`:
+    /// the path a leaving robot drives through the nest, where it can see
+    /// no item. A robot on the rim heading inwards crosses a whole chord.
+    fn path_inside(p: [f64; 2], u: [f64; 2], r: f64) -> f64 {
+        let pp = p[0] * p[0] + p[1] * p[1];
+        let pu = p[0] * u[0] + p[1] * u[1];
+        let disc = pu * pu - pp + r * r;
+        if disc <= 0.0 {
+            return 0.0;
+        }
+        let root = disc.sqrt();
+        let (enter, leave) = (-pu - root, -pu + root);
+        (leave.max(0.0) - enter.max(0.0)).max(0.0)
+    }
+
+    /// Straight-line distance from `p` to the circle, 0 inside.
+    fn distance_to_rim(&self, p: [f64; 2]) -> f64 {
+        ((p[0] * p[0] + p[1] * p[1]).sqrt() - self.radius).max(0.0)
+    }
+}
+
+/// Midpoints of a `GRID` x `GRID` grid over the square `[lo, hi]^2`,
+/// relative to the nest centre `c`.
+fn square_grid(lo: f64, hi: f64, c: [f64; 2]) -> impl Iterator<Item = [f64; 2]> {
+    let h = (hi - lo) / GRID as f64;
+    (0..GRID).flat_map(move |i| {
+        (0..GRID).map(move |j| {
+            [
+                lo + (i as f64 + 0.5) * h - c[0],
+                lo + (j as f64 + 0.5) * h - c[1],
+            ]
+        })
+    })
+}
+
+fn headings() -> impl Iterator<Item = [f64; 2]> {
+    (0..HEADINGS).map(|k| {
+        let a = (k as f64 + 0.5) * std::f64::consts::TAU / HEADINGS as f64;
+        [a.cos(), a.sin()]
+    })
+}
+
+/// The travel laws of one configuration.
+#[derive(Clone, Debug)]
+pub struct TravelLaws {
+    /// Leaving the nest, from the rim where robots stop on arrival.
+    pub exit_rim: TickPmf,
+    /// Leaving the nest, from the start lattice (the first trip of each robot).
+    pub exit_start: TickPmf,
+    /// From an item (uniform over where items are placed) to the nest rim.
+    pub delivery: TickPmf,
+    /// From a searcher's position at T2 (uniform over where robot centres
+    /// can be) to the nest rim.
+    pub homing: TickPmf,
+    /// Mean path length inside the nest of a robot leaving from the rim and
+    /// from the start lattice (m), for the encounter model.
+    pub exit_path_rim: f64,
+    pub exit_path_start: f64,
+    /// Area where robot centres can be, (L - 2r)^2 (m^2).
+    pub robot_area: f64,
+    /// Mean extra path (m) inside the nest that one avoidance adds to a
+    /// robot leaving from the rim (see [`turn_extra_path`]).
+    pub exit_turn_extra: f64,
+    /// Radius beyond which a leaving robot can see items (m).
+    pub seeing_radius: f64,
+}
+
+/// Mean extra path inside the disc of radius `r` that one avoidance adds
+/// to a robot leaving from the rim (at radius `rim`) on a uniform heading.
+/// The avoidance happens at a uniform point of its path inside the disc,
+/// with a uniform impact parameter against an obstacle straight ahead;
+/// the robot then takes a uniform heading among those pointing away from
+/// the obstacle (docs/model.md §4), and drives the rest of the way out.
+pub fn turn_extra_path(rim: f64, r: f64, reach: f64) -> f64 {
+    const STEPS: usize = 48;
+    let (mut sum, mut weight) = (0.0, 0.0);
+    for h in 0..HEADINGS / 4 {
+        let a = (h as f64 + 0.5) * std::f64::consts::TAU / (HEADINGS / 4) as f64;
+        let u = [a.cos(), a.sin()];
+        let start = [rim, 0.0];
+        let chord = Nest::path_inside(start, u, r);
+        if chord <= 0.0 {
+            continue;
+        }
+        for i in 0..STEPS {
+            // Where the avoidance happens, and how much path was left.
+            let s = (i as f64 + 0.5) / STEPS as f64 * chord;
+            let p = [start[0] + s * u[0], start[1] + s * u[1]];
+            let left = Nest::path_inside(p, u, r);
+            for j in 0..STEPS {
+                let b = -1.0 + 2.0 * (j as f64 + 0.5) / STEPS as f64;
+                // Normal from the obstacle to the robot: opposite the heading,
+                // turned by the impact angle.
+                let n_angle = a + std::f64::consts::PI + (b * reach / reach).asin();
+                for k in 0..STEPS {
+                    let t = n_angle - std::f64::consts::FRAC_PI_2
+                        + (k as f64 + 0.5) / STEPS as f64 * std::f64::consts::PI;
+                    let extra = Nest::path_inside(p, [t.cos(), t.sin()], r) - left;
+                    // Weighted by the path length: longer crossings meet more.
+                    sum += chord * extra;
+                    weight += chord;
+                }
+            }
+        }
+    }
+    sum / weight
+}
+
+impl TravelLaws {
+    pub fn new(cfg: &Config) -> Self {
+        let dt = cfg.control_period;
+        let v = cfg.robot_speed;
+        let c = cfg.nest_center();
+        let nest = Nest {
+            radius: cfg.nest_radius,
+        };
+        let (lo, hi) = (cfg.robot_radius, cfg.arena_side - cfg.robot_radius);
+        // A searcher can see an item once its centre is within the camera
+        // range of the item's centre; items lie outside the nest, so the
+        // robot "has left" once it is beyond this radius.
+        let seeing = (cfg.nest_radius + cfg.food_radius - cfg.camera_range).max(0.0);
+
+        // Robots stop on the rim (their centre has just crossed it) and leave
+        // on a uniform heading.
+        let rim_paths: Vec<f64> = headings()
+            .map(|u| Nest::path_inside([cfg.nest_radius, 0.0], u, seeing))
+            .collect();
+        // The start lattice fills the disc of radius R - r: uniform over it.
+        let inner = cfg.nest_radius - cfg.robot_radius;
+        let start_points: Vec<[f64; 2]> = square_grid(-inner, inner, [0.0, 0.0])
+            .filter(|p| p[0] * p[0] + p[1] * p[1] <= inner * inner)
+            .step_by(16)
+            .collect();
+        let start_paths: Vec<f64> = start_points
+            .iter()
+            .flat_map(|&p| {
+                headings()
+                    .step_by(8)
+                    .map(move |u| Nest::path_inside(p, u, seeing))
+            })
+            .collect();
+
+        // Items: uniform over the robot-centre square, outside the nest disc
+        // enlarged by the item radius (docs/model.md §2).
+        let keep_out = cfg.nest_radius + cfg.food_radius;
+        let item_paths = square_grid(lo, hi, c)
+            .filter(|p| p[0] * p[0] + p[1] * p[1] > keep_out * keep_out)
+            .map(|p| nest.distance_to_rim(p));
+        let homing_paths = square_grid(lo, hi, c).map(|p| nest.distance_to_rim(p));
+
+        let mean = |xs: &[f64]| xs.iter().sum::<f64>() / xs.len() as f64;
+        TravelLaws {
+            exit_rim: TickPmf::from_durations(rim_paths.iter().map(|d| d / v), dt),
+            exit_start: TickPmf::from_durations(start_paths.iter().map(|d| d / v), dt),
+            delivery: TickPmf::from_durations(item_paths.map(|d| d / v), dt),
+            homing: TickPmf::from_durations(homing_paths.map(|d| d / v), dt),
+            exit_path_rim: mean(&rim_paths),
+            exit_path_start: mean(&start_paths),
+            robot_area: (hi - lo) * (hi - lo),
+            exit_turn_extra: turn_extra_path(cfg.nest_radius, seeing, cfg.sensing_reach()),
+            seeing_radius: seeing,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn paper() -> Config {
+        Config::default()
+    }
+
+    #[test]
+    fn laws_are_normalised() {
+        let laws = TravelLaws::new(&paper());
+        for pmf in [
+            &laws.exit_rim,
+            &laws.exit_start,
+            &laws.delivery,
+            &laws.homing,
+        ] {
+            let total: f64 = pmf.p.iter().sum();
+            assert!((total - 1.0).abs() < 1e-12, "{total}");
+        }
+    }
+
+    #[test]
+    fn rim_exit_matches_the_chord_law() {
+        // From the rim, half the headings leave at once; the others cross a
+        // chord 2 R cos(psi), psi uniform: mean path (1/2)(4R/pi) = 2R/pi.
+        let cfg = Config {
+            camera_range: 0.05,
+            food_radius: 0.05,
+            ..paper()
+        };
+        // camera_range = food_radius: a robot sees items once it leaves the nest.
+        let laws = TravelLaws::new(&cfg);
+        let expected = 2.0 * cfg.nest_radius / std::f64::consts::PI;
+        assert!(
+            (laws.exit_path_rim - expected).abs() < 1e-4,
+            "{}",
+            laws.exit_path_rim
+        );
+    }
+
+    #[test]
+    fn homing_law_matches_a_direct_integral() {
+        // Mean distance from a uniform point of the square to the rim,
+        // against an independent coarser Riemann sum of the same integral.
+        let cfg = paper();
+        let laws = TravelLaws::new(&cfg);
+        let (lo, hi, c) = (cfg.robot_radius, 4.0 - cfg.robot_radius, 2.0);
+        let m = 400;
+        let h = (hi - lo) / m as f64;
+        let mut sum = 0.0;
+        for i in 0..m {
+            for j in 0..m {
+                let x = lo + (i as f64 + 0.5) * h - c;
+                let y = lo + (j as f64 + 0.5) * h - c;
+                sum += ((x * x + y * y).sqrt() - 0.75).max(0.0);
+            }
+        }
+        let direct = sum / (m * m) as f64 / cfg.robot_speed / cfg.control_period;
+        assert!(
+            (laws.homing.mean() - direct).abs() < 0.05,
+            "{} vs {direct}",
+            laws.homing.mean()
+        );
+    }
+
+    #[test]
+    fn a_delay_keeps_its_mean_exactly() {
+        let d = TickPmf {
+            p: vec![0.25, 0.5, 0.25],
+        };
+        let e = d.delayed(0.37, 0.1);
+        assert!((e.mean() - (d.mean() + 3.7)).abs() < 1e-12);
+        assert!((e.p.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn fixed_delay_and_survival() {
+        let d = TickPmf::fixed(3);
+        assert_eq!(d.mean(), 3.0);
+        assert_eq!(d.survival(2), 1.0);
+        assert_eq!(d.survival(3), 0.0);
+    }
+}

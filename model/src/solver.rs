@@ -1,0 +1,518 @@
+//! The rate equations, integrated on the control-tick grid.
+//!
+//! Per tick `k` (t_k = k dt), in the kernel's order of events within an
+//! instant: what happened during (t_{k-1}, t_k] (costs, avoidances,
+//! arrivals, credits), then the decisions at t_k, then the T3 window.
+//!
+//! Waiting robots are kept per class (`classes`) and by how long they have
+//! waited (a T1 delay line); robots on a trip are kept as the history of
+//! departures, and each departure is pushed forward through the trip
+//! kernels (`trip`). That is the distributed-delay form of the rate
+//! equations (docs/model.md §12); the scheme is exact for the delay part
+//! and first order in dt for the couplings through F, N_w and m.
+
+use crate::classes::{artm_transfer, Classes};
+use crate::encounter::Encounters;
+use crate::future::Future;
+use crate::geometry::TravelLaws;
+use crate::harvest::{self, Traffic};
+use crate::trip::{Start, TripKernels, TripLegs};
+use kernel::allocation::{artm_activity, p_sigmoid, p_threshold, rtsm_theta_real, stimulus};
+use kernel::world::State;
+use kernel::{Config, PolicyKind};
+
+/// What to keep of a solution.
+#[derive(Clone, Copy, Debug)]
+pub struct Options {
+    /// Keep the curves every `stride` ticks (10: once per second).
+    pub stride: u64,
+    /// Correct the sighting rate for items harvested near the nest
+    /// (`harvest`); off, items are taken as uniform.
+    pub depletion: bool,
+    /// Lengthen the last leg home by the side-steps of robots arriving at a
+    /// crowded rim (`encounter::Encounters::per_arrival`); off, legs are
+    /// straight lines.
+    pub congestion: bool,
+    /// Average each decision over F's shot-noise spread (see `v_f`)
+    /// instead of taking F at its mean.
+    pub food_spread: bool,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Self {
+            stride: 10,
+            depletion: true,
+            congestion: true,
+            food_spread: false,
+        }
+    }
+}
+
+/// The quantities that depend on the traffic the solution predicts, and
+/// so are solved for self-consistently.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Feedback {
+    /// The traffic that shapes the items' layout (`harvest`).
+    pub traffic: Traffic,
+    /// Mean extra time of an arrival at the rim (s).
+    pub arrival_delay: f64,
+}
+
+/// Fixed-point iterations for the self-consistent sighting rate, and the
+/// relative change at which they stop.
+const MAX_ITERATIONS: usize = 20;
+const TOLERANCE: f64 = 1e-4;
+
+/// The derived rates, for the record (docs/model.md §12 derives each).
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Rates {
+    /// Sighting rate of a roaming searcher (1/s), and the mean rate over
+    /// the first minute out of the nest (self-consistent with the harvest
+    /// near the nest).
+    pub find_rate_uniform: f64,
+    pub find_rate: f64,
+    /// Mean extra time of an arrival at the rim (s), self-consistent.
+    pub arrival_delay_s: f64,
+    /// Fixed-point iterations it took.
+    pub iterations: usize,
+    /// Chance that a trip brings an item home.
+    pub trip_success: f64,
+    /// Mean trip, departure to Wait (s).
+    pub mean_trip_s: f64,
+    /// Mean legs (s).
+    pub exit_rim_s: f64,
+    pub exit_start_s: f64,
+    pub delivery_s: f64,
+    pub homing_s: f64,
+    /// Encounter rate of a pair of mobile robots (1/s).
+    pub mobile_pair_rate: f64,
+}
+
+/// The model's curves, at `times`.
+#[derive(Clone, Debug)]
+pub struct Solution {
+    pub times: Vec<f64>,
+    /// Expected robots in each state, indexed like `State::ALL`.
+    pub occupancy: [Vec<f64>; 6],
+    pub food: Vec<f64>,
+    pub m_v: Vec<f64>,
+    /// Eq. 9 over every tick of the mission, E|F_d - F| with F spread
+    /// around the curve by shot noise (docs/model.md §12).
+    pub v_f: f64,
+    /// Eq. 9 of the mean curve alone, |F_d - mean F| (a lower bound).
+    pub v_f_mean_curve: f64,
+    /// Eq. 10 and eq. 11 at the end.
+    pub e_e: f64,
+    pub m_v_final: f64,
+    pub rates: Rates,
+    /// Trips started per second and robots searching, mission averages
+    /// (the inputs of the self-consistent sighting rate).
+    pub departure_rate: f64,
+    pub mean_searching: f64,
+    /// Robots standing in the nest (Wait and Deposit), mission average.
+    pub mean_standing: f64,
+    /// Expected time a searcher spends on its outward leg (s).
+    pub outward_s: f64,
+    /// The self-consistent sighting rate and rim delay this solution used.
+    pub feedback: Feedback,
+}
+
+/// Departures of one tick, by where they leave from.
+#[derive(Clone, Copy, Default)]
+struct Departures {
+    rim: f64,
+    start: f64,
+}
+
+/// The Wait pool, per class.
+struct WaitPool {
+    /// Robots that arrived within the last T1, by tick of arrival mod T1.
+    young: Vec<Vec<f64>>,
+    /// Robots that have waited more than T1 and draw at every tick.
+    old: Vec<f64>,
+    /// Robots that have never left (their first trip starts on the lattice).
+    start: Vec<f64>,
+    /// Robots away on a trip (their class mix, for the robots coming back).
+    away: Vec<f64>,
+}
+
+impl WaitPool {
+    /// Applies the class transfer `m` (per theta, within each n) to every pool.
+    fn transfer(&mut self, classes: &Classes, m: &[Vec<f64>]) {
+        let g = classes.theta.len();
+        let apply = |v: &mut Vec<f64>| {
+            let mut out = vec![0.0; v.len()];
+            for block in 0..v.len() / g {
+                for from in 0..g {
+                    let x = v[block * g + from];
+                    if x == 0.0 {
+                        continue;
+                    }
+                    for (to, w) in m[from].iter().enumerate() {
+                        out[block * g + to] += x * w;
+                    }
+                }
+            }
+            *v = out;
+        };
+        self.young.iter_mut().for_each(apply);
+        apply(&mut self.old);
+        apply(&mut self.start);
+        apply(&mut self.away);
+    }
+}
+
+/// Solves the model for `policy` on `cfg`. The sighting rate and the
+/// delay at the rim depend on the traffic the solution itself predicts
+/// (`harvest`, `encounter`), so the equations are solved again with the
+/// updated values until they stop changing (a damped fixed point).
+pub fn solve(cfg: &Config, policy: PolicyKind, opts: Options) -> Solution {
+    let laws = TravelLaws::new(cfg);
+    let enc = Encounters::new(cfg, &laws);
+    let uniform = harvest::uniform_rate(cfg, &laws);
+    let mut fb = Feedback {
+        traffic: Traffic::default(),
+        arrival_delay: 0.0,
+    };
+    let mut iterations = 1;
+    loop {
+        let mut sol = integrate(cfg, policy, opts, &laws, fb);
+        sol.rates.find_rate_uniform = uniform;
+        sol.rates.iterations = iterations;
+        let mut next = fb;
+        if opts.depletion {
+            let outward = sol.departure_rate * (sol.rates.exit_rim_s + sol.outward_s);
+            next.traffic = Traffic {
+                departures: sol.departure_rate,
+                roaming: (sol.mean_searching - outward).max(0.0),
+            };
+        }
+        if opts.congestion {
+            next.arrival_delay = enc.per_arrival(sol.mean_standing) * cfg.side_step_time;
+        }
+        let scale = sol.mean_searching.max(1e-9);
+        let change = ((next.traffic.departures - fb.traffic.departures)
+            / sol.departure_rate.max(1e-9))
+        .abs()
+        .max((next.traffic.roaming - fb.traffic.roaming).abs() / scale)
+        .max((next.arrival_delay - fb.arrival_delay).abs() / cfg.side_step_time.max(1e-9));
+        if change <= TOLERANCE || iterations >= MAX_ITERATIONS {
+            return sol;
+        }
+        // Damped: traffic responds strongly to both, and the plain map can cycle.
+        let mix = |a: f64, b: f64| 0.5 * (a + b);
+        fb = Feedback {
+            traffic: Traffic {
+                departures: mix(fb.traffic.departures, next.traffic.departures),
+                roaming: mix(fb.traffic.roaming, next.traffic.roaming),
+            },
+            arrival_delay: mix(fb.arrival_delay, next.arrival_delay),
+        };
+        iterations += 1;
+    }
+}
+
+/// One pass of the equations with a given sighting rate (1/s).
+fn integrate(
+    cfg: &Config,
+    policy: PolicyKind,
+    opts: Options,
+    laws: &TravelLaws,
+    fb: Feedback,
+) -> Solution {
+    let dt = cfg.control_period;
+    let n_total = cfg.n_robots as f64;
+    let steps = cfg.mission_steps as usize;
+    let stride = opts.stride.max(1) as usize;
+    let enc = Encounters::new(cfg, laws);
+    let legs = TripLegs::new(cfg, laws, fb);
+    let from_rim = TripKernels::new(&legs, Start::Rim);
+    let from_start = TripKernels::new(&legs, Start::Lattice);
+
+    let classes = match policy {
+        PolicyKind::Artm => Classes::artm(cfg.n_min, cfg.n_max, &cfg.artm),
+        PolicyKind::Frtm => Classes::fixed(cfg.n_min, cfg.n_max, cfg.frtm.theta),
+        PolicyKind::Rtsm => Classes::fixed(cfg.n_min, cfg.n_max, f64::NAN),
+    };
+    let theta0 = match policy {
+        PolicyKind::Artm => cfg.artm.theta0,
+        PolicyKind::Frtm => cfg.frtm.theta,
+        PolicyKind::Rtsm => 0.0,
+    };
+    let t1 = cfg.t1_steps as usize;
+    let mut pool = WaitPool {
+        young: vec![vec![0.0; classes.len()]; t1],
+        old: vec![0.0; classes.len()],
+        start: classes
+            .initial_shares(theta0)
+            .into_iter()
+            .map(|s| s * n_total)
+            .collect(),
+        away: vec![0.0; classes.len()],
+    };
+
+    // What departures so far imply for every later tick.
+    let horizon = steps + from_rim.len().max(from_start.len()) + 1;
+    let mut to_wait = Future::new(horizon);
+    let mut credit = Future::new(horizon);
+    let mut entries = Future::new(horizon);
+    let mut mobile = Future::new(horizon);
+    let mut searching = Future::new(horizon);
+    let mut depositing = Future::new(horizon);
+    let outputs = steps / stride;
+    let mut trip_occupancy: [Vec<f64>; 6] = Default::default();
+    trip_occupancy
+        .iter_mut()
+        .for_each(|o| *o = vec![0.0; outputs + 1]);
+
+    let mut sol = Solution {
+        times: Vec::with_capacity(outputs),
+        occupancy: Default::default(),
+        food: Vec::with_capacity(outputs),
+        m_v: Vec::with_capacity(outputs),
+        v_f: 0.0,
+        e_e: 0.0,
+        m_v_final: 0.0,
+        departure_rate: 0.0,
+        mean_searching: 0.0,
+        mean_standing: 0.0,
+        outward_s: legs.search.outward_s,
+        feedback: fb,
+        v_f_mean_curve: 0.0,
+        rates: Rates {
+            find_rate_uniform: harvest::uniform_rate(cfg, laws),
+            find_rate: legs.search.mean_rate(60.0, dt),
+            arrival_delay_s: fb.arrival_delay,
+            iterations: 1,
+            trip_success: from_rim.success(),
+            mean_trip_s: from_rim.mean_length() * dt,
+            exit_rim_s: laws.exit_rim.mean() * dt,
+            exit_start_s: laws.exit_start.mean() * dt,
+            delivery_s: legs.delivery.mean() * dt,
+            homing_s: legs.homing.mean() * dt,
+            mobile_pair_rate: enc.mobile_pair,
+        },
+    };
+
+    // Robots that move and avoid: Search, Capture, Delivery, Return.
+    let mobile_kernel = |k: &TripKernels| -> Vec<f64> {
+        (0..k.len())
+            .map(|a| {
+                State::ALL
+                    .iter()
+                    .filter(|s| s.is_mobile())
+                    .map(|s| k.occupancy[s.index()][a])
+                    .sum()
+            })
+            .collect()
+    };
+    let (mobile_rim, mobile_start) = (mobile_kernel(&from_rim), mobile_kernel(&from_start));
+    let mut food = cfg.initial_food;
+    let mut n_wait = n_total;
+    let mut last = Departures::default();
+    let (mut m_window, mut unreported, mut avoidances, mut credited) = (0.0, 0.0, 0.0, 0.0);
+    let (mut deviation, mut deviation_mean_curve) = (0.0, 0.0);
+    let (mut departed, mut searched, mut stood) = (0.0, 0.0, 0.0);
+    let trip_ticks = from_rim.mean_length().round() as usize;
+    let mut recent = 0.0;
+    let nodes = crate::noise::normal_nodes(16, 4.0);
+
+    for k in 1..=steps {
+        // (t_{k-1}, t_k]: costs, avoidances, arrivals, credits.
+        let standing = n_wait + depositing.at(k - 1);
+        let arriving = entries.at(k);
+        let avoid = dt * enc.rate(mobile.at(k - 1), searching.at(k - 1), standing)
+            + enc.at_nest(last.rim, last.start, arriving, standing);
+        let active = n_total - n_wait;
+        food -= (cfg.robot_cost_per_step * active + cfg.swarm_cost_per_step) / cfg.food_energy;
+        food -= avoid * cfg.avoidance_cost / cfg.food_energy;
+        food += credit.at(k);
+        credited += credit.at(k);
+        avoidances += avoid;
+        // Arriving robots report what the robots out there carry, pro rata.
+        unreported += avoid;
+        let out = mobile.at(k - 1).max(arriving);
+        if out > 0.0 {
+            let reported = unreported * (arriving / out);
+            m_window += reported;
+            unreported -= reported;
+        }
+
+        // Robots back in Wait, in the class mix of those away.
+        let back = to_wait.at(k);
+        let away: f64 = pool.away.iter().sum();
+        let slot = if t1 > 0 { k % t1 } else { 0 };
+        for c in 0..classes.len() {
+            let inflow = if away > 0.0 {
+                back * pool.away[c] / away
+            } else {
+                0.0
+            };
+            pool.away[c] -= inflow;
+            if t1 > 0 {
+                // The robots that arrived T1 ago may now draw.
+                pool.old[c] += pool.young[slot][c];
+                pool.young[slot][c] = inflow;
+            } else {
+                pool.old[c] += inflow;
+            }
+        }
+        n_wait += back;
+
+        // Decisions at t_k (the robots still on the lattice have waited
+        // since t = 0, so they draw from the first tick after T1).
+        recent += credit.at(k) - credit.at(k.saturating_sub(trip_ticks));
+        let spread = recent.max(0.0).sqrt();
+        let s = stimulus(cfg.desired_food, food);
+        let stimuli: Vec<(f64, f64)> = if opts.food_spread {
+            nodes
+                .iter()
+                .map(|(z, w)| (s + spread * z, *w))
+                .filter(|(s, _)| *s > 0.0)
+                .collect()
+        } else if s > 0.0 && food <= cfg.buffer_food {
+            vec![(s, 1.0)]
+        } else {
+            Vec::new()
+        };
+        let mut now = Departures::default();
+        if !stimuli.is_empty() {
+            let rtsm_theta = rtsm_theta_real(n_total, n_wait, cfg.arena_side, m_window);
+            let first_trip_open = k > t1;
+            for c in 0..classes.len() {
+                let (n, theta) = classes.of(c);
+                if pool.old[c] == 0.0 && (pool.start[c] == 0.0 || !first_trip_open) {
+                    continue;
+                }
+                let p: f64 = stimuli
+                    .iter()
+                    .map(|&(s, w)| {
+                        w * match policy {
+                            PolicyKind::Rtsm => p_sigmoid(s, rtsm_theta, n),
+                            PolicyKind::Artm | PolicyKind::Frtm => p_threshold(s, theta, n),
+                        }
+                    })
+                    .sum();
+                let rim = pool.old[c] * p;
+                pool.old[c] -= rim;
+                let start = if first_trip_open {
+                    pool.start[c] * p
+                } else {
+                    0.0
+                };
+                pool.start[c] -= start;
+                pool.away[c] += rim + start;
+                now.rim += rim;
+                now.start += start;
+            }
+        }
+        n_wait -= now.rim + now.start;
+        for (kernels, moving, w) in [
+            (&from_rim, &mobile_rim, now.rim),
+            (&from_start, &mobile_start, now.start),
+        ] {
+            if w == 0.0 {
+                continue;
+            }
+            to_wait.push(k, w, &kernels.to_wait);
+            credit.push(k, w, &kernels.credit);
+            entries.push(k, w, &kernels.nest_entry);
+            searching.push(k, w, &kernels.occupancy[State::Search.index()]);
+            depositing.push(k, w, &kernels.occupancy[State::Deposit.index()]);
+            mobile.push(k, w, moving);
+            for s in State::ALL.into_iter().filter(|s| *s != State::Wait) {
+                let occ = &kernels.occupancy[s.index()];
+                let first = (stride - k % stride) % stride;
+                for a in (first..occ.len()).step_by(stride) {
+                    let j = (k + a) / stride;
+                    if j <= outputs {
+                        trip_occupancy[s.index()][j] += w * occ[a];
+                    }
+                }
+            }
+        }
+        last = now;
+
+        // The T3 window closes after the decisions of its instant.
+        if cfg.t3_steps > 0 && k as u64 % cfg.t3_steps == 0 {
+            m_window = 0.0;
+            if policy == PolicyKind::Artm {
+                let a = artm_activity(cfg.desired_food, food);
+                let m = artm_transfer(&cfg.artm, &classes.theta, a);
+                pool.transfer(&classes, &m);
+            }
+        }
+
+        // Eq. 9. A run's F is the curve plus shot noise: a deposit lifts F
+        // by one item and the swarm corrects F no faster than one trip, so
+        // Var F ~ the items credited within the last mean trip.
+        deviation += mean_abs_normal(cfg.desired_food - food, spread);
+        deviation_mean_curve += (cfg.desired_food - food).abs();
+        departed += now.rim + now.start;
+        searched += searching.at(k);
+        stood += n_wait + depositing.at(k);
+        if k % stride == 0 {
+            sol.times.push(cfg.tick_time(k as u64));
+            sol.food.push(food);
+            sol.m_v.push(avoidances / n_total);
+            sol.occupancy[State::Wait.index()].push(n_wait);
+        }
+    }
+
+    for s in State::ALL.into_iter().filter(|s| *s != State::Wait) {
+        sol.occupancy[s.index()] = trip_occupancy[s.index()][1..=outputs].to_vec();
+    }
+    sol.v_f = deviation / steps as f64;
+    sol.v_f_mean_curve = deviation_mean_curve / steps as f64;
+    sol.departure_rate = departed / cfg.duration();
+    sol.mean_searching = searched / steps as f64;
+    sol.mean_standing = stood / steps as f64;
+    sol.m_v_final = avoidances / n_total;
+    sol.e_e = if credited > 0.0 { food / credited } else { 0.0 };
+    sol
+}
+
+/// E|Y| for Y ~ N(mean, sd^2) (the folded normal's mean).
+fn mean_abs_normal(mean: f64, sd: f64) -> f64 {
+    if sd <= 0.0 {
+        return mean.abs();
+    }
+    let z = mean / sd;
+    let phi = (-0.5 * z * z).exp() / (2.0 * std::f64::consts::PI).sqrt();
+    sd * 2.0 * phi + mean * (1.0 - 2.0 * normal_cdf(-z))
+}
+
+/// Standard normal CDF, from statrs.
+fn normal_cdf(x: f64) -> f64 {
+    use statrs::distribution::{ContinuousCDF, Normal};
+    Normal::standard().cdf(x)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn folded_normal_mean() {
+        assert!((mean_abs_normal(0.0, 1.0) - (2.0 / std::f64::consts::PI).sqrt()).abs() < 1e-12);
+        assert_eq!(mean_abs_normal(-3.0, 0.0), 3.0);
+        // Far from 0 the fold does not matter.
+        assert!((mean_abs_normal(10.0, 1.0) - 10.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn robots_are_conserved() {
+        for policy in PolicyKind::ALL {
+            let sol = solve(&Config::default(), policy, Options::default());
+            for j in 0..sol.times.len() {
+                let total: f64 = sol.occupancy.iter().map(|o| o[j]).sum();
+                assert!(
+                    (total - 15.0).abs() < 1e-6,
+                    "{policy} t = {}: {total}",
+                    sol.times[j]
+                );
+            }
+        }
+    }
+}

@@ -1,0 +1,255 @@
+//! One foraging trip as a function of its age: where a robot that left the
+//! nest `a` ticks ago is, in law.
+//!
+//! Nothing on a trip depends on the robot's threshold or exponent, so one
+//! set of kernels serves every robot. A trip is Fig. 1's chain of legs:
+//! leave the nest (`exit` law), search with a constant per-tick chance of
+//! sighting an item until T2 from the start, capture, deliver (`delivery`
+//! law), deposit (`deposit_time`), back in Wait; or, at T2, return empty
+//! (`homing` law) to Wait.
+
+use crate::geometry::{TickPmf, TravelLaws};
+use crate::harvest::SearchHazard;
+use crate::solver::Feedback;
+use kernel::world::State;
+use kernel::Config;
+
+/// The parameters of one trip, in ticks and per tick.
+#[derive(Clone, Debug)]
+pub struct TripLegs {
+    /// Leaving the nest from the rim, and on a robot's first trip from the
+    /// start lattice.
+    pub exit_rim: TickPmf,
+    pub exit_start: TickPmf,
+    /// Chance of a sighting in each tick out of the nest.
+    pub search: SearchHazard,
+    /// T2 in ticks.
+    pub timeout: usize,
+    pub capture: usize,
+    pub delivery: TickPmf,
+    pub deposit: usize,
+    pub homing: TickPmf,
+}
+
+/// Where a trip starts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Start {
+    Rim,
+    Lattice,
+}
+
+impl TripLegs {
+    /// The legs of `cfg`, with the self-consistent sighting rate and rim
+    /// delay of `fb`. Every duration is rounded to whole ticks.
+    pub fn new(cfg: &Config, laws: &TravelLaws, fb: Feedback) -> Self {
+        let dt = cfg.control_period;
+        let touch = cfg.robot_radius + cfg.food_radius;
+        let ticks = |seconds: f64| (seconds / dt).round().max(0.0) as usize;
+        Self {
+            exit_rim: laws.exit_rim.clone(),
+            exit_start: laws.exit_start.clone(),
+            search: SearchHazard::new(cfg, laws, fb.traffic),
+            timeout: cfg.t2_steps as usize,
+            capture: ticks((cfg.camera_range - touch).max(0.0) / cfg.robot_speed),
+            delivery: laws.delivery.delayed(fb.arrival_delay, dt),
+            deposit: ticks(cfg.deposit_time),
+            homing: laws.homing.delayed(fb.arrival_delay, dt),
+        }
+    }
+
+    pub fn exit(&self, start: Start) -> &TickPmf {
+        match start {
+            Start::Rim => &self.exit_rim,
+            Start::Lattice => &self.exit_start,
+        }
+    }
+}
+
+/// Law of a trip by age in ticks. `occupancy[s][a]` is the probability of
+/// being in state `s` (index of `State::ALL`) at age `a`; the flux arrays
+/// give the probability that a transition happens at age `a`.
+#[derive(Clone, Debug)]
+pub struct TripKernels {
+    pub occupancy: [Vec<f64>; 6],
+    /// Enters Wait (Return arrives, or Deposit ends).
+    pub to_wait: Vec<f64>,
+    /// Deposit ends: one item credited.
+    pub credit: Vec<f64>,
+    /// Enters the nest (and reports its avoidances).
+    pub nest_entry: Vec<f64>,
+}
+
+impl TripKernels {
+    pub fn len(&self) -> usize {
+        self.to_wait.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.to_wait.is_empty()
+    }
+
+    pub fn new(legs: &TripLegs, start: Start) -> Self {
+        let exit = legs.exit(start);
+        let k2 = legs.timeout;
+        let len =
+            k2 + legs.delivery.p.len().max(legs.homing.p.len()) + legs.capture + legs.deposit + 2;
+        let out = legs.search.survival(k2);
+
+        // Still searching at age a: exited at e and no sighting in (e, a].
+        let mut searching = vec![0.0; len];
+        for (a, s) in searching.iter_mut().enumerate().take(k2 + 1) {
+            *s = exit
+                .p
+                .iter()
+                .enumerate()
+                .map(|(e, pe)| pe * out[a.saturating_sub(e)])
+                .sum();
+        }
+        // Sightings at age a in 1..=T2, and the empty-handed rest at T2.
+        let mut found = vec![0.0; len];
+        for a in 1..=k2 {
+            found[a] = searching[a - 1] - searching[a];
+        }
+        let timed_out = searching[k2];
+        searching[k2] = 0.0;
+
+        let shift = |src: &[f64], by: usize| -> Vec<f64> {
+            let mut out = vec![0.0; len];
+            for (a, x) in src.iter().enumerate() {
+                if a + by < len {
+                    out[a + by] += x;
+                }
+            }
+            out
+        };
+        let convolve = |src: &[f64], pmf: &TickPmf| -> Vec<f64> {
+            let mut out = vec![0.0; len];
+            for (a, x) in src.iter().enumerate().filter(|(_, x)| **x != 0.0) {
+                for (d, p) in pmf.p.iter().enumerate() {
+                    if a + d < len {
+                        out[a + d] += x * p;
+                    }
+                }
+            }
+            out
+        };
+        // Occupancy of a leg entered with flux `into` and left with `out`.
+        let between = |into: &[f64], out: &[f64]| -> Vec<f64> {
+            let mut occ = vec![0.0; len];
+            let mut level = 0.0;
+            for a in 0..len {
+                level += into[a] - out[a];
+                occ[a] = level.max(0.0);
+            }
+            occ
+        };
+
+        let delivering = shift(&found, legs.capture);
+        let at_nest_loaded = convolve(&delivering, &legs.delivery);
+        let credit = shift(&at_nest_loaded, legs.deposit);
+        let mut homing_start = vec![0.0; len];
+        homing_start[k2] = timed_out;
+        let at_nest_empty = convolve(&homing_start, &legs.homing);
+
+        let mut occupancy: [Vec<f64>; 6] = Default::default();
+        occupancy[State::Search.index()] = searching;
+        occupancy[State::Capture.index()] = between(&found, &delivering);
+        occupancy[State::Delivery.index()] = between(&delivering, &at_nest_loaded);
+        occupancy[State::Deposit.index()] = between(&at_nest_loaded, &credit);
+        occupancy[State::Return.index()] = between(&homing_start, &at_nest_empty);
+        let to_wait: Vec<f64> = credit
+            .iter()
+            .zip(&at_nest_empty)
+            .map(|(a, b)| a + b)
+            .collect();
+        let mut wait = vec![0.0; len];
+        let mut back = 0.0;
+        for a in 0..len {
+            back += to_wait[a];
+            wait[a] = back;
+        }
+        occupancy[State::Wait.index()] = wait;
+        let nest_entry = at_nest_loaded
+            .iter()
+            .zip(&at_nest_empty)
+            .map(|(a, b)| a + b)
+            .collect();
+        TripKernels {
+            occupancy,
+            to_wait,
+            credit,
+            nest_entry,
+        }
+    }
+
+    /// Probability that a trip brings an item home.
+    pub fn success(&self) -> f64 {
+        self.credit.iter().sum()
+    }
+
+    /// Mean trip length in ticks (departure to Wait).
+    pub fn mean_length(&self) -> f64 {
+        self.to_wait
+            .iter()
+            .enumerate()
+            .map(|(a, p)| a as f64 * p)
+            .sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn legs(exit: TickPmf, delivery: TickPmf, homing: TickPmf) -> TripLegs {
+        TripLegs {
+            exit_rim: exit.clone(),
+            exit_start: exit,
+            search: SearchHazard {
+                per_tick: vec![0.01],
+                outward_s: 0.0,
+            },
+            timeout: 600,
+            capture: 2,
+            delivery,
+            deposit: 10,
+            homing,
+        }
+    }
+
+    #[test]
+    fn every_robot_is_somewhere_and_comes_back() {
+        let exit = TickPmf {
+            p: vec![0.5, 0.0, 0.25, 0.25],
+        };
+        let delivery = TickPmf {
+            p: vec![0.0, 0.5, 0.5],
+        };
+        let homing = TickPmf {
+            p: vec![0.2, 0.3, 0.5],
+        };
+        let k = TripKernels::new(&legs(exit, delivery, homing), Start::Rim);
+        for a in 0..k.len() {
+            let total: f64 = k.occupancy.iter().map(|o| o[a]).sum();
+            assert!((total - 1.0).abs() < 1e-12, "age {a}: {total}");
+        }
+        let back: f64 = k.to_wait.iter().sum();
+        assert!((back - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn success_is_the_sighting_chance_before_t2() {
+        // Exit at once, then a sighting with chance q per tick for 600 ticks.
+        let exit = TickPmf::fixed(0);
+        let delivery = TickPmf::fixed(5);
+        let homing = TickPmf::fixed(7);
+        let k = TripKernels::new(&legs(exit, delivery, homing), Start::Lattice);
+        let expected = 1.0 - 0.99f64.powi(600);
+        assert!((k.success() - expected).abs() < 1e-12);
+        // A successful trip of sighting age a returns at a + 2 + 5 + 10.
+        assert!((k.credit[1 + 17] - 0.01).abs() < 1e-12);
+        // Empty-handed robots come back at 600 + 7 (the rest of tick 607's
+        // arrivals are loaded robots, credited as they arrive).
+        assert!((k.to_wait[607] - k.credit[607] - 0.99f64.powi(600)).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,308 @@
+//! The model beside a simulated ensemble: the same config and policy run
+//! `runs` times in the kernel (seeds `first_seed..first_seed + runs`), the
+//! ensemble's mean curves with pointwise 95 % Student-t intervals, and the
+//! model's errors against them.
+//!
+//! Used by `analysis meanfield` and by the statistical suite in `tests/`,
+//! so both judge the model the same way.
+
+use crate::solver::{solve, Options, Solution};
+use kernel::trace::NoTrace;
+use kernel::world::State;
+use kernel::{Config, PolicyKind, RunOptions};
+use rayon::prelude::*;
+use serde::Serialize;
+use statrs::distribution::{ContinuousCDF, StudentsT};
+use std::collections::BTreeMap;
+
+/// Mean and two-sided interval of a sample.
+#[derive(Clone, Debug, Serialize)]
+pub struct Estimate {
+    pub mean: f64,
+    /// 95 % Student-t interval for the mean.
+    pub ci95: [f64; 2],
+    /// 99 % Student-t interval for the mean.
+    pub ci99: [f64; 2],
+    pub sd: f64,
+    pub n: usize,
+}
+
+impl Estimate {
+    pub fn of(xs: &[f64]) -> Self {
+        let n = xs.len();
+        let mean = xs.iter().sum::<f64>() / n as f64;
+        let var = if n > 1 {
+            xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64
+        } else {
+            0.0
+        };
+        let sd = var.sqrt();
+        let half = |level: f64| {
+            if n < 2 {
+                return 0.0;
+            }
+            let t = StudentsT::new(0.0, 1.0, (n - 1) as f64).expect("n > 1");
+            t.inverse_cdf(0.5 + level / 2.0) * sd / (n as f64).sqrt()
+        };
+        let (h95, h99) = (half(0.95), half(0.99));
+        Self {
+            mean,
+            ci95: [mean - h95, mean + h95],
+            ci99: [mean - h99, mean + h99],
+            sd,
+            n,
+        }
+    }
+}
+
+/// Curves by state name, in `State::ALL` order.
+pub type ByState = BTreeMap<&'static str, Vec<f64>>;
+
+/// The comparison, with the JSON keys `analysis meanfield` writes.
+#[derive(Clone, Debug, Serialize)]
+#[allow(non_snake_case)]
+pub struct Comparison {
+    pub policy: &'static str,
+    pub runs: usize,
+    pub first_seed: u64,
+    /// Seconds, every `stride` ticks.
+    pub times: Vec<f64>,
+    pub states: Vec<&'static str>,
+    pub model: ByState,
+    pub sim_mean: ByState,
+    pub sim_ci95_lo: ByState,
+    pub sim_ci95_hi: ByState,
+    pub F_model: Vec<f64>,
+    pub F_sim_mean: Vec<f64>,
+    pub F_sim_ci95_lo: Vec<f64>,
+    pub F_sim_ci95_hi: Vec<f64>,
+    pub m_v_model: Vec<f64>,
+    pub m_v_sim_mean: Vec<f64>,
+    pub V_f_model: f64,
+    pub V_f_sim: Estimate,
+    pub E_e_model: f64,
+    pub E_e_sim: Estimate,
+    pub m_v_final_model: f64,
+    pub m_v_final_sim: Estimate,
+    /// Per state: time-averaged |model - sim mean| / N_T. For "F": the
+    /// time-averaged |F_model - F_sim| / F_sim after the first 120 s.
+    pub errors: BTreeMap<&'static str, f64>,
+    /// The same rates for a swarm of N_T robots (`finite`), over as many
+    /// sampled runs as simulated ones: mean curves and the same errors.
+    pub finite_mean: ByState,
+    pub F_finite_mean: Vec<f64>,
+    pub V_f_finite: Estimate,
+    pub m_v_final_finite: Estimate,
+    pub errors_finite: BTreeMap<&'static str, f64>,
+    pub rates: crate::solver::Rates,
+    pub feedback: crate::solver::Feedback,
+}
+
+/// When the F error starts counting (s): the "after the first 120 s".
+pub const F_ERROR_FROM: f64 = 120.0;
+
+/// Why a comparison could not be made.
+#[derive(Debug)]
+pub struct ValidationError(pub String);
+
+impl std::fmt::Display for ValidationError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for ValidationError {}
+
+/// One run's curves, sampled every `stride` ticks.
+pub(crate) struct RunCurves {
+    occupancy: [Vec<f64>; 6],
+    food: Vec<f64>,
+    m_v: Vec<f64>,
+    v_f: f64,
+    e_e: f64,
+    m_v_final: f64,
+}
+
+fn simulate(
+    cfg: &Config,
+    policy: PolicyKind,
+    seed: u64,
+    stride: usize,
+) -> Result<RunCurves, ValidationError> {
+    let opts = RunOptions {
+        series: true,
+        check_invariants: false,
+    };
+    let res = kernel::run_policy(cfg, policy, seed, &mut NoTrace, opts)
+        .map_err(|e| ValidationError(format!("simulation of seed {seed} failed: {e}")))?;
+    let series = res.series.expect("series were asked for");
+    // Tick k is series index k - 1; keep ticks stride, 2 stride, ...
+    let keep =
+        |v: &[f64]| -> Vec<f64> { v.iter().skip(stride - 1).step_by(stride).copied().collect() };
+    let mut occupancy: [Vec<f64>; 6] = Default::default();
+    for s in State::ALL {
+        let counts: Vec<f64> = series
+            .occupancy
+            .iter()
+            .map(|o| o[s.index()] as f64)
+            .collect();
+        occupancy[s.index()] = keep(&counts);
+    }
+    Ok(RunCurves {
+        occupancy,
+        food: keep(&series.food),
+        m_v: keep(&series.m_v),
+        v_f: res.summary.v_f,
+        e_e: res.summary.e_e,
+        m_v_final: res.summary.m_v,
+    })
+}
+
+/// Pointwise estimates over runs of the curve `get`.
+fn pointwise(runs: &[RunCurves], get: impl Fn(&RunCurves) -> &Vec<f64>) -> Vec<Estimate> {
+    let len = get(&runs[0]).len();
+    (0..len)
+        .map(|j| {
+            let xs: Vec<f64> = runs.iter().map(|r| get(r)[j]).collect();
+            Estimate::of(&xs)
+        })
+        .collect()
+}
+
+/// Time-averaged |model - sim| / sim of F after [`F_ERROR_FROM`].
+fn late_relative_error(times: &[f64], model: &[f64], sim: &[Estimate]) -> f64 {
+    let late: Vec<f64> = times
+        .iter()
+        .zip(model.iter().zip(sim))
+        .filter(|(t, _)| **t > F_ERROR_FROM)
+        .map(|(_, (m, e))| (m - e.mean).abs() / e.mean.abs())
+        .collect();
+    late.iter().sum::<f64>() / late.len().max(1) as f64
+}
+
+/// Solves the model and simulates `runs` runs, in parallel on the current
+/// rayon pool (results do not depend on the thread count).
+pub fn compare(
+    cfg: &Config,
+    policy: PolicyKind,
+    runs: usize,
+    first_seed: u64,
+    opts: Options,
+) -> Result<(Comparison, Solution), ValidationError> {
+    if runs < 2 {
+        return Err(ValidationError(format!(
+            "runs = {runs}: an ensemble needs at least 2 runs"
+        )));
+    }
+    let stride = opts.stride.max(1) as usize;
+    let solution = solve(cfg, policy, opts);
+    let sims: Vec<RunCurves> = (0..runs as u64)
+        .into_par_iter()
+        .map(|r| simulate(cfg, policy, first_seed.wrapping_add(r), stride))
+        .collect::<Result<_, _>>()?;
+
+    let finite: Vec<RunCurves> = (0..runs as u64)
+        .into_par_iter()
+        .map(|r| {
+            let f = crate::finite::run(
+                cfg,
+                policy,
+                solution.feedback,
+                stride,
+                first_seed.wrapping_add(r),
+            );
+            RunCurves {
+                occupancy: f.occupancy,
+                food: f.food,
+                m_v: f.m_v,
+                v_f: f.v_f,
+                e_e: f.e_e,
+                m_v_final: f.m_v_final,
+            }
+        })
+        .collect();
+    let n_total = cfg.n_robots as f64;
+    let names: Vec<&'static str> = State::ALL.iter().map(|s| s.name()).collect();
+    let mut model = ByState::new();
+    let (mut mean, mut lo, mut hi) = (ByState::new(), ByState::new(), ByState::new());
+    let mut errors = BTreeMap::new();
+    for s in State::ALL {
+        let est = pointwise(&sims, |r| &r.occupancy[s.index()]);
+        let m = solution.occupancy[s.index()].clone();
+        let err = m
+            .iter()
+            .zip(&est)
+            .map(|(x, e)| (x - e.mean).abs())
+            .sum::<f64>()
+            / m.len() as f64
+            / n_total;
+        errors.insert(s.name(), err);
+        model.insert(s.name(), m);
+        mean.insert(s.name(), est.iter().map(|e| e.mean).collect());
+        lo.insert(s.name(), est.iter().map(|e| e.ci95[0]).collect());
+        hi.insert(s.name(), est.iter().map(|e| e.ci95[1]).collect());
+    }
+    let food = pointwise(&sims, |r| &r.food);
+    errors.insert(
+        "F",
+        late_relative_error(&solution.times, &solution.food, &food),
+    );
+    let mut finite_mean = ByState::new();
+    let mut errors_finite = BTreeMap::new();
+    for s in State::ALL {
+        let fin: Vec<f64> = pointwise(&finite, |r| &r.occupancy[s.index()])
+            .iter()
+            .map(|e| e.mean)
+            .collect();
+        let sim = &mean[s.name()];
+        let err = fin.iter().zip(sim).map(|(a, b)| (a - b).abs()).sum::<f64>()
+            / fin.len() as f64
+            / n_total;
+        errors_finite.insert(s.name(), err);
+        finite_mean.insert(s.name(), fin);
+    }
+    let finite_food: Vec<f64> = pointwise(&finite, |r| &r.food)
+        .iter()
+        .map(|e| e.mean)
+        .collect();
+    errors_finite.insert(
+        "F",
+        late_relative_error(&solution.times, &finite_food, &food),
+    );
+    let m_v = pointwise(&sims, |r| &r.m_v);
+    let per_run =
+        |get: fn(&RunCurves) -> f64| Estimate::of(&sims.iter().map(get).collect::<Vec<_>>());
+
+    let comparison = Comparison {
+        policy: policy.name(),
+        runs,
+        first_seed,
+        times: solution.times.clone(),
+        states: names,
+        model,
+        sim_mean: mean,
+        sim_ci95_lo: lo,
+        sim_ci95_hi: hi,
+        F_model: solution.food.clone(),
+        F_sim_mean: food.iter().map(|e| e.mean).collect(),
+        F_sim_ci95_lo: food.iter().map(|e| e.ci95[0]).collect(),
+        F_sim_ci95_hi: food.iter().map(|e| e.ci95[1]).collect(),
+        m_v_model: solution.m_v.clone(),
+        m_v_sim_mean: m_v.iter().map(|e| e.mean).collect(),
+        V_f_model: solution.v_f,
+        V_f_sim: per_run(|r| r.v_f),
+        E_e_model: solution.e_e,
+        E_e_sim: per_run(|r| r.e_e),
+        m_v_final_model: solution.m_v_final,
+        m_v_final_sim: per_run(|r| r.m_v_final),
+        errors,
+        finite_mean,
+        F_finite_mean: finite_food,
+        V_f_finite: Estimate::of(&finite.iter().map(|r| r.v_f).collect::<Vec<_>>()),
+        m_v_final_finite: Estimate::of(&finite.iter().map(|r| r.m_v_final).collect::<Vec<_>>()),
+        errors_finite,
+        rates: solution.rates.clone(),
+        feedback: solution.feedback,
+    };
+    Ok((comparison, solution))
+}
