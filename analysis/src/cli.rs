@@ -62,6 +62,48 @@ struct RunArgs {
     /// Re-verify the world after every event (slow; for debugging).
     #[arg(long)]
     check_invariants: bool,
+    #[command(flatten)]
+    integrator: IntegratorArgs,
+}
+
+/// Which integrator advances time.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum IntegratorKind {
+    /// Exact, event to event.
+    Event,
+    /// The fixed-step reference (moves by v dt, tests contacts every step).
+    Stepped,
+}
+
+#[derive(clap::Args, Clone, Copy)]
+pub struct IntegratorArgs {
+    /// Time integration: exact events (default) or the fixed-step reference.
+    #[arg(long, value_enum, default_value = "event")]
+    integrator: IntegratorKind,
+    /// Step of the stepped integrator, seconds (default 0.1; needs --integrator stepped).
+    #[arg(long)]
+    dt: Option<f64>,
+}
+
+impl IntegratorArgs {
+    /// The kernel's integrator, or a one-line error naming the bad flag.
+    pub fn resolve(&self) -> Result<kernel::Integrator, CliError> {
+        match (self.integrator, self.dt) {
+            (IntegratorKind::Event, None) => Ok(kernel::Integrator::Event),
+            (IntegratorKind::Event, Some(_)) => Err(CliError::Input(
+                "--dt: only the stepped integrator has a step (add --integrator stepped)".into(),
+            )),
+            (IntegratorKind::Stepped, dt) => {
+                let dt = dt.unwrap_or(0.1);
+                if !(dt.is_finite() && dt > 0.0 && dt <= 10.0) {
+                    return Err(CliError::Input(format!(
+                        "--dt {dt}: must be a number of seconds in (0, 10]"
+                    )));
+                }
+                Ok(kernel::Integrator::Stepped { dt })
+            }
+        }
+    }
 }
 
 #[derive(clap::Args)]
@@ -100,6 +142,8 @@ struct StudyArgs {
     /// Re-verify the world after every event (slow; for debugging).
     #[arg(long)]
     check_invariants: bool,
+    #[command(flatten)]
+    integrator: IntegratorArgs,
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
@@ -199,6 +243,31 @@ enum Command {
         #[arg(long)]
         bootstrap: Option<usize>,
     },
+    /// Performance benchmark: paper plan wall time, events per second on one
+    /// core, a scaling series to 150,000 robots (peak memory per point), and
+    /// the speed ratio over the fixed-step reference. Takes a few minutes.
+    Bench {
+        /// Also write the results as JSON here (`-` for stdout).
+        #[arg(long)]
+        json: Option<PathBuf>,
+        /// Largest N of the scaling series (15, 150, 1500, 15000, 150000).
+        #[arg(long, default_value_t = 150_000)]
+        max_n: usize,
+        /// Runs per (arena, policy) of the paper plan.
+        #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u64).range(1..))]
+        paper_runs: u64,
+        /// Runs per (arena, policy) of the stepped-versus-event comparison.
+        #[arg(long, default_value_t = 25, value_parser = clap::value_parser!(u64).range(1..))]
+        stepped_runs: u64,
+    },
+    /// One scaling point of `bench`, in its own process (internal).
+    #[command(hide = true)]
+    BenchPoint {
+        #[arg(long)]
+        n: usize,
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+        mission_steps: u64,
+    },
     /// Checks every kernel property on a trace (exit 1 if any fails).
     Check {
         /// The config the trace was made with.
@@ -234,6 +303,21 @@ pub fn main() -> Result<(), CliError> {
         Command::Run { run, json } => cmd_run(&run, json),
         Command::Trace { run, out } => cmd_trace(&run, &out),
         Command::Check { config, trace } => cmd_check(&config, &trace),
+        Command::Bench {
+            json,
+            max_n,
+            paper_runs,
+            stepped_runs,
+        } => {
+            let report = crate::bench::run(max_n, paper_runs, stepped_runs)?;
+            print!("{}", crate::bench::table(&report));
+            if let Some(path) = json {
+                let text = serde_json::to_string_pretty(&report).expect("serialises") + "\n";
+                write_output(&path, text.as_bytes())?;
+            }
+            Ok(())
+        }
+        Command::BenchPoint { n, mission_steps } => crate::bench::point(n, mission_steps),
         Command::Replicate { config, set, study } => {
             let scenarios = scenarios_from_files(&config, &set)?;
             cmd_study(scenarios, &study, false)
@@ -505,6 +589,8 @@ fn run_study(scenarios: Vec<Scenario>, args: &StudyArgs, series: bool) -> Result
     let opts = RunOptions {
         series: series || args.csv.is_some(),
         check_invariants: args.check_invariants,
+        integrator: args.integrator.resolve()?,
+        ..RunOptions::default()
     };
     let on_done = |r: &RunRecord| {
         pb.inc(1);
@@ -875,6 +961,7 @@ fn run_one(
     let cfg = load_config(&args.config)?;
     let opts = RunOptions {
         check_invariants: args.check_invariants,
+        integrator: args.integrator.resolve()?,
         ..RunOptions::default()
     };
     let res = kernel::run_policy(&cfg, args.policy, args.seed, sink, opts)

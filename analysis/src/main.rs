@@ -4,6 +4,7 @@
 //! nothing is written to an output path unless the whole output is ready.
 
 mod audit;
+mod bench;
 mod cli;
 mod journal;
 mod output;

@@ -256,6 +256,15 @@ impl Config {
         2.0 * self.robot_radius + self.sensing_gap
     }
 
+    /// The largest centre-to-centre distance at which two things interact:
+    /// sensing reach plus obstacle awareness (headings), or camera range.
+    /// The grid's cells are never smaller (`grid`).
+    pub fn interaction_range(&self) -> f64 {
+        (self.sensing_reach() + self.obstacle_awareness)
+            .max(self.camera_range)
+            .max(self.robot_radius + self.food_radius)
+    }
+
     /// Spacing of the hexagonal lattice robots start on: bodies a full
     /// sensing gap clear of each other's sensing reach.
     pub fn start_spacing(&self) -> f64 {

@@ -28,13 +28,16 @@ impl Sim<'_> {
         let t = self.now.t;
         match event {
             Event::RobotContact { other, .. } => {
-                self.avoid(i, other);
-                self.avoid(other, i);
+                // Lower id first, whichever of the two held the prediction.
+                let (a, b) = (i.min(other), i.max(other));
+                self.avoid(a, b);
+                self.avoid(b, a);
             }
             Event::WallContact { .. } => self.evade(i),
             Event::FoodSeen { slot, item } => {
                 let r = &mut self.world.robots[i];
                 r.target = Some((slot, item));
+                self.capturers[slot].push(i as u32);
                 self.set_state(i, State::Capture);
                 self.aim(i);
             }
@@ -47,9 +50,9 @@ impl Sim<'_> {
                 self.set_motion(i, Vec2::zeros(), next, Maneuver::Cruise);
                 let r = &mut self.world.robots[i];
                 let report = std::mem::take(&mut r.unreported);
-                if self.policy.on_report(i, report, t) {
-                    self.inputs_changed = true;
-                }
+                // A report only raises thresholds (the `Policy` contract),
+                // so the decision box still holds whatever it changed.
+                self.policy.on_report(i, report, t);
             }
             Event::SideStepEnd => {
                 self.world.robots[i].maneuver = Maneuver::Cruise;
@@ -66,7 +69,6 @@ impl Sim<'_> {
             }
             Event::DepositDone => {
                 self.ledger.credit_item();
-                self.level_floor = f64::INFINITY;
                 self.inputs_changed = true;
                 self.trace_event(EventKind::Deposit, Some(i), None);
                 self.world.robots[i].carrying = None;
@@ -81,8 +83,11 @@ impl Sim<'_> {
                 self.set_state(i, State::Search);
                 self.evade(i);
             }
-            Event::Window { .. } | Event::FoodLevel | Event::MissionEnd => {
-                unreachable!("global events are applied by the loop")
+            Event::CellCross { .. }
+            | Event::Window { .. }
+            | Event::FoodLevel
+            | Event::MissionEnd => {
+                unreachable!("bookkeeping and global events are handled by the loop")
             }
         }
     }
@@ -107,9 +112,17 @@ impl Sim<'_> {
     /// robot already turned less than `min_turn_interval` ago (boxed in).
     fn evade(&mut self, i: usize) {
         let t = self.now.t;
-        let normals = self
-            .world
-            .contact_normals(i, t, self.reach + self.cfg.obstacle_awareness);
+        let mut near: Vec<usize> = self
+            .grid
+            .robots_near(self.grid.robot_cell(i))
+            .filter(|&j| j != i)
+            .collect();
+        // Id order, so the normals (and their rounding) do not depend on
+        // how the grid lists its cells.
+        near.sort_unstable();
+        let normals =
+            self.world
+                .contact_normals(i, t, self.reach + self.cfg.obstacle_awareness, &near);
         let ok = allowed(&normals, self.cfg.heading_margin);
         let state = self.world.robots[i].state;
         let boxed_in = t - self.world.robots[i].last_turn < self.cfg.min_turn_interval;
@@ -186,19 +199,25 @@ impl Sim<'_> {
         self.trace_event(EventKind::Grab, Some(i), Some(taken.id));
         let fresh = self.world.new_food(t);
         self.world.food[slot] = fresh;
+        let cell = self.grid.cell_of(fresh.p);
+        self.grid.move_food(slot, cell);
         let r = &mut self.world.robots[i];
         r.carrying = Some(taken.id);
         r.target = None;
         self.set_state(i, State::Delivery);
         self.aim(i);
-        for j in 0..self.world.robots.len() {
-            let rj = &mut self.world.robots[j];
-            if rj.state == State::Capture && rj.target == Some((slot, taken.id)) {
-                rj.target = None;
-                self.trace_event(EventKind::Lost, Some(j), Some(taken.id));
-                self.set_state(j, State::Search);
-            }
-            // Every searcher may see the new item first.
+        let mut losers = std::mem::take(&mut self.capturers[slot]);
+        losers.retain(|&j| j as usize != i);
+        losers.sort_unstable();
+        for &j in &losers {
+            let j = j as usize;
+            self.world.robots[j].target = None;
+            self.trace_event(EventKind::Lost, Some(j), Some(taken.id));
+            self.set_state(j, State::Search);
+        }
+        // Every searcher that could reach the new item before leaving its
+        // cell may see it first.
+        for j in self.grid.robots_near(cell) {
             if self.world.robots[j].state == State::Search {
                 self.touched.push(j);
             }
@@ -261,9 +280,16 @@ impl Sim<'_> {
                 if is_wait {
                     self.n_wait += 1;
                     self.ledger.n_active -= 1;
+                    self.wait_pos[i] = self.waiting.len() as u32;
+                    self.waiting.push(i as u32);
                 } else {
                     self.n_wait -= 1;
                     self.ledger.n_active += 1;
+                    let at = self.wait_pos[i] as usize;
+                    self.waiting.swap_remove(at);
+                    if let Some(&moved) = self.waiting.get(at) {
+                        self.wait_pos[moved as usize] = at as u32;
+                    }
                 }
                 self.inputs_changed = true;
             }

@@ -15,6 +15,11 @@ use std::cmp::{Ordering, Reverse};
 /// What a scheduled event is. The declaration order is the tie rank.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Event {
+    /// A robot's centre crosses into grid cell `to` (bookkeeping: the
+    /// robot is moved in the spatial index and re-predicted; nothing
+    /// happens to it). First among simultaneous events so that every
+    /// reaction at that instant sees the robot in its new cell.
+    CellCross { to: u32 },
     /// Two robots come within sensing reach while approaching.
     RobotContact { other: usize, other_epoch: u64 },
     /// A robot touches a wall while moving into it.
@@ -33,7 +38,8 @@ pub enum Event {
     SearchTimeout,
     /// Unloading is done.
     DepositDone,
-    /// A successful per-tick foraging decision.
+    /// A candidate per-tick foraging decision at `tick` (a tick drawn from
+    /// the bound `p_bar`; accepted with probability P_f / p_bar when popped).
     Decision { tick: u64 },
     /// Start of T3 window `index` (global).
     Window { index: u64 },
@@ -47,24 +53,25 @@ impl Event {
     /// Tie rank among simultaneous events (lower first).
     pub fn rank(&self) -> u8 {
         match self {
-            Event::RobotContact { .. } => 0,
-            Event::WallContact { .. } => 1,
-            Event::FoodTouched { .. } => 2,
-            Event::FoodSeen { .. } => 3,
-            Event::NestEntered => 4,
-            Event::SideStepEnd => 5,
-            Event::Retry => 6,
-            Event::SearchTimeout => 7,
-            Event::DepositDone => 8,
-            Event::Decision { .. } => 9,
-            Event::Window { .. } => 10,
-            Event::FoodLevel => 11,
-            Event::MissionEnd => 12,
+            Event::CellCross { .. } => 0,
+            Event::RobotContact { .. } => 1,
+            Event::WallContact { .. } => 2,
+            Event::FoodTouched { .. } => 3,
+            Event::FoodSeen { .. } => 4,
+            Event::NestEntered => 5,
+            Event::SideStepEnd => 6,
+            Event::Retry => 7,
+            Event::SearchTimeout => 8,
+            Event::DepositDone => 9,
+            Event::Decision { .. } => 10,
+            Event::Window { .. } => 11,
+            Event::FoodLevel => 12,
+            Event::MissionEnd => 13,
         }
     }
 
     /// Rank of [`Event::Decision`], the instant within a tick at which decisions are drawn.
-    pub const DECISION_RANK: u8 = 9;
+    pub const DECISION_RANK: u8 = 10;
 }
 
 /// Position of an event in the total order.

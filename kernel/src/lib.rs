@@ -12,6 +12,7 @@
 //! - [`geometry`]: time-of-impact predictions (parry2d-f64), nothing else.
 //! - [`heading`]: which headings point away from the obstacles in contact.
 //! - [`event_queue`]: the calendar, the tie order, stale predictions.
+//! - [`grid`]: the uniform cell list behind every neighbour query.
 //! - [`world`]: robots, food, nest; owns the positions.
 //! - `controller`: Fig. 1's state machine, what each event does to a robot.
 //! - `prediction`: each robot's next event.
@@ -22,6 +23,7 @@
 //! - [`trace`]: the JSON Lines trace format and writer.
 //! - [`trace_check`]: the properties every trace must satisfy.
 //! - [`sim`]: one run and its event loop.
+//! - `stepped`: the fixed-step reference integrator (baseline, cross-check).
 
 pub mod allocation;
 pub mod config;
@@ -29,18 +31,20 @@ mod controller;
 pub mod energy;
 pub mod event_queue;
 pub mod geometry;
+pub mod grid;
 pub mod heading;
 pub mod metrics;
 mod prediction;
 pub mod rng;
 pub mod sampler;
 pub mod sim;
+mod stepped;
 pub mod trace;
 pub mod trace_check;
 pub mod world;
 
 pub use config::{Config, ConfigError};
-pub use sim::{run, RunError, RunOptions, RunResult};
+pub use sim::{run, GridChoice, Integrator, RunError, RunOptions, RunResult};
 
 use allocation::{Artm, Frtm, Policy, Rtsm};
 use std::fmt;

@@ -1,25 +1,35 @@
 //! Predicting each robot's next event: the earliest of its contacts (from
-//! `geometry`), its timers, and, in Wait, its next successful decision (from
-//! `sampler`). Nothing here changes the world; only the calendar and the
-//! robot's decision stream move.
+//! `geometry`, against the robots and items of its 3 x 3 grid cells), its
+//! next cell crossing, its timers, and, in Wait, its next candidate
+//! decision (from `sampler`). Nothing here changes the world; only the
+//! calendar and the robot's decision stream move.
+//!
+//! Every geometric prediction is computed from the two trajectories as
+//! they are, at a reference instant fixed by them (the later of the two
+//! trajectories' start times, or of the trajectory and the item's spawn),
+//! never from "now": re-predicting a robot whose motion has not changed
+//! gives the same times bit for bit. So the extra re-predictions the grid
+//! causes (at cell crossings) cannot change a run, and a run is the same
+//! whatever the number of cells. Ties between candidates break by time,
+//! then kind rank, then partner id, never by the order the grid lists them.
 
 use crate::event_queue::{Event, EventKey};
-use crate::geometry::{disc_contact, point_enters_disc, wall_contact};
-use crate::sampler::first_success;
+use crate::geometry::{disc_contact, point_enters_disc, wall_contact, Vec2};
+use crate::sampler::next_candidate;
 use crate::sim::Sim;
 use crate::world::{Maneuver, State};
 
-/// The earliest candidate so far, by (time, tie rank).
-struct Earliest(Option<(f64, Event)>);
+/// The earliest candidate so far, by (time, tie rank, partner).
+struct Earliest(Option<(f64, Event, u64)>);
 
 impl Earliest {
-    fn offer(&mut self, t: f64, ev: Event) {
+    fn offer(&mut self, t: f64, ev: Event, partner: u64) {
         let better = match self.0 {
             None => true,
-            Some((bt, be)) => t < bt || (t == bt && ev.rank() < be.rank()),
+            Some((bt, be, bp)) => t < bt || (t == bt && (ev.rank(), partner) < (be.rank(), bp)),
         };
         if better {
-            self.0 = Some((t, ev));
+            self.0 = Some((t, ev, partner));
         }
     }
 }
@@ -27,82 +37,128 @@ impl Earliest {
 impl Sim<'_> {
     /// Replaces robot `i`'s pending event with its earliest prediction.
     pub(crate) fn predict(&mut self, i: usize) {
-        let t = self.now.t;
+        let now = self.now.t;
         let mut best = Earliest(None);
         let r = &self.world.robots[i];
-        let p = r.pos(t);
         let v = r.v;
+        let cell = self.grid.robot_cell(i);
 
-        // Robot pairs: one of the two robots always holds the pair's next contact.
-        for (j, o) in self.world.robots.iter().enumerate() {
+        // Robot pairs: one of the two robots always holds the pair's next
+        // contact (the one predicted last); the grid lists every robot that
+        // can be reached before this one leaves its cell.
+        for j in self.grid.robots_near(cell) {
+            let o = &self.world.robots[j];
             if j == i || o.v == v {
                 continue;
             }
-            if let Some(dt) = disc_contact(p, v, o.pos(t), o.v, self.reach) {
+            let t0 = r.t_ref.max(o.t_ref);
+            if let Some(dt) = disc_contact(r.pos(t0), v, o.pos(t0), o.v, self.reach) {
                 best.offer(
-                    t + dt,
+                    (t0 + dt).max(now),
                     Event::RobotContact {
                         other: j,
                         other_epoch: o.epoch,
                     },
+                    j as u64,
                 );
             }
         }
-        if v != crate::geometry::Vec2::zeros() {
+        if v != Vec2::zeros() {
             for w in 0..4 {
-                if let Some(dt) = wall_contact(w, self.world.side, self.world.robot_r, p, v) {
-                    best.offer(t + dt, Event::WallContact { wall: w });
+                if let Some(dt) = wall_contact(w, self.world.side, self.world.robot_r, r.p, v) {
+                    best.offer(
+                        (r.t_ref + dt).max(now),
+                        Event::WallContact { wall: w },
+                        w as u64,
+                    );
                 }
+            }
+            if let Some((tc, to)) = self.grid.next_crossing(cell, r.p, v, r.t_ref) {
+                best.offer(tc.max(now), Event::CellCross { to }, 0);
             }
         }
         match r.maneuver {
-            Maneuver::SideStep { until } => best.offer(until.max(t), Event::SideStepEnd),
-            Maneuver::Stalled { until } => best.offer(until.max(t), Event::Retry),
+            Maneuver::SideStep { until } => best.offer(until.max(now), Event::SideStepEnd, 0),
+            Maneuver::Stalled { until } => best.offer(until.max(now), Event::Retry, 0),
             Maneuver::Cruise => {}
         }
         match r.state {
             State::Search => {
-                best.offer((r.trip_start + self.t2).max(t), Event::SearchTimeout);
+                best.offer((r.trip_start + self.t2).max(now), Event::SearchTimeout, 0);
                 // The item that enters camera range first; among items already
-                // in range, the nearest (then the lowest slot).
+                // in range, the nearest; then the lowest slot.
                 let mut seen: Option<(f64, f64, usize)> = None;
-                for (k, f) in self.world.food.iter().enumerate() {
-                    if let Some(dt) = point_enters_disc(p, v, f.p, self.camera) {
-                        let d2 = (f.p - p).norm_squared();
-                        if seen.is_none_or(|(bt, bd, _)| dt < bt || (dt == bt && d2 < bd)) {
-                            seen = Some((dt, d2, k));
+                for k in self.grid.food_near(cell) {
+                    let f = &self.world.food[k];
+                    let t0 = r.t_ref.max(f.t_spawn);
+                    if let Some(dt) = point_enters_disc(r.pos(t0), v, f.p, self.camera) {
+                        let te = (t0 + dt).max(now);
+                        let d2 = (f.p - r.pos(te)).norm_squared();
+                        if seen.is_none_or(|s| (te, d2, k) < s) {
+                            seen = Some((te, d2, k));
                         }
                     }
                 }
-                if let Some((dt, _, k)) = seen {
+                if let Some((te, _, k)) = seen {
                     let item = self.world.food[k].id;
-                    best.offer(t + dt, Event::FoodSeen { slot: k, item });
+                    best.offer(te, Event::FoodSeen { slot: k, item }, k as u64);
                 }
             }
             State::Capture => {
                 if let Some((slot, item)) = r.target {
                     let f = &self.world.food[slot];
-                    if let Some(dt) = point_enters_disc(p, v, f.p, self.touch) {
-                        best.offer(t + dt, Event::FoodTouched { slot, item });
+                    let t0 = r.t_ref.max(f.t_spawn);
+                    if let Some(dt) = point_enters_disc(r.pos(t0), v, f.p, self.touch) {
+                        best.offer(
+                            (t0 + dt).max(now),
+                            Event::FoodTouched { slot, item },
+                            slot as u64,
+                        );
                     }
                 }
             }
             State::Delivery | State::Return => {
-                if let Some(dt) = point_enters_disc(p, v, self.world.nest_c, self.world.nest_r) {
-                    best.offer(t + dt, Event::NestEntered);
+                if let Some(dt) = point_enters_disc(r.p, v, self.world.nest_c, self.world.nest_r) {
+                    best.offer((r.t_ref + dt).max(now), Event::NestEntered, 0);
                 }
             }
-            State::Deposit => {
-                best.offer((r.since + self.cfg.deposit_time).max(t), Event::DepositDone)
-            }
-            State::Wait => {
-                if let Some(tick) = self.next_decision(i) {
-                    best.offer(self.cfg.tick_time(tick), Event::Decision { tick });
-                }
-            }
+            State::Deposit => best.offer(
+                (r.since + self.cfg.deposit_time).max(now),
+                Event::DepositDone,
+                0,
+            ),
+            State::Wait => {}
+        }
+        self.geo[i] = best.0.map(|(t, ev, _)| (t, ev));
+        if self.world.robots[i].state == State::Wait {
+            self.predict_decision(i);
+        } else {
+            self.schedule_best(i, None);
+        }
+    }
+
+    /// Draws waiting robot `i`'s next candidate decision against the
+    /// current box bound and schedules the earlier of it and the robot's
+    /// geometric prediction (kept from its last full prediction: the robot
+    /// has not moved since, so that prediction still stands).
+    pub(crate) fn predict_decision(&mut self, i: usize) {
+        let decision = self.next_decision(i);
+        self.schedule_best(
+            i,
+            decision.map(|k| (self.cfg.tick_time(k), Event::Decision { tick: k })),
+        );
+    }
+
+    fn schedule_best(&mut self, i: usize, decision: Option<(f64, Event)>) {
+        let mut best = Earliest(None);
+        if let Some((t, ev)) = self.geo[i] {
+            best.offer(t, ev, 0);
+        }
+        if let Some((t, ev)) = decision {
+            best.offer(t, ev, 0);
         }
         match best.0 {
-            Some((te, ev)) => self.calendar.schedule(i, te, ev),
+            Some((te, ev, _)) => self.calendar.schedule(i, te, ev),
             None => self.calendar.cancel(i),
         }
     }
@@ -126,11 +182,11 @@ impl Sim<'_> {
         }
     }
 
-    /// The first tick at which waiting robot `i`'s Bernoulli(P_f) draw
-    /// succeeds, if nothing else happens first. Draws start once the robot has
-    /// waited more than T1. While F is at or above F_d no draw can succeed,
-    /// and none is made: the F-level clock wakes waiting robots when F falls
-    /// to F_d.
+    /// The next candidate tick of waiting robot `i`: Bernoulli(`p_bar`)
+    /// thinning from the first undrawn tick after T1 (draws start once the
+    /// robot has waited more than T1), with `p_bar` the box bound of this
+    /// robot (`Sim::decision_bound`). The candidate is accepted or not when
+    /// its tick comes (`Sim::try_decision`).
     fn next_decision(&mut self, i: usize) -> Option<u64> {
         let since = self.world.robots[i].since;
         let mut k_t1 = ((since + self.t1) / self.cfg.control_period).floor() as u64;
@@ -142,25 +198,8 @@ impl Sim<'_> {
         if from >= until {
             return None;
         }
-        let ledger = &self.ledger;
-        let cfg = self.cfg;
-        if ledger.food_at(cfg.tick_time(from)) >= cfg.desired_food {
-            return None;
-        }
-        let obs = self.observables();
-        let policy = &*self.policy;
-        let robot = &mut self.world.robots[i];
-        let n = robot.n;
-        let p = |k: u64| {
-            let f = ledger.food_at(cfg.tick_time(k));
-            if f > cfg.buffer_food {
-                return 0.0;
-            }
-            let s = crate::allocation::stimulus(cfg.desired_food, f);
-            policy.p_forage(i, n, s, &obs)
-        };
-        // P_f is non-decreasing in S and S only rises between events, so the
-        // value at the end of a window bounds the window.
-        first_success(&mut robot.decision_rng, from, until, p, |_, b| p(b))
+        let p_bar = self.decision_bound(i);
+        self.p_bar[i] = p_bar;
+        next_candidate(&mut self.world.robots[i].decision_rng, from, until, p_bar)
     }
 }

@@ -10,6 +10,14 @@
 //! The geometric law is memoryless, so moving to the next window, or
 //! discarding the prediction when an event changes `p` and calling again
 //! from the next undrawn tick, leaves the law unchanged.
+//!
+//! The kernel itself uses the lazy form of the same thinning
+//! ([`next_candidate`], [`accept`], driven as in [`first_success_lazy`]):
+//! one bound `p_bar` valid for as long as the swarm stays in a "box" of
+//! states (docs/model.md section 5), candidates drawn ahead with `p_bar`,
+//! and each candidate accepted with probability `p(k) / p_bar` evaluated
+//! only when its tick comes, from the swarm as it is then. An event that
+//! changes `p` without leaving the box needs no new draw.
 
 use rand::Rng;
 
@@ -54,6 +62,51 @@ pub fn first_success<R: Rng + ?Sized>(
         }
         a = b + 1;
         len = len.saturating_mul(2);
+    }
+    None
+}
+
+/// The first candidate tick in `[from, until)` of Bernoulli(`p_bar`)
+/// thinning: `from` plus a geometric number of failures. `None` when it
+/// falls at or after `until`, or when `p_bar` is 0.
+pub fn next_candidate<R: Rng + ?Sized>(
+    rng: &mut R,
+    from: u64,
+    until: u64,
+    p_bar: f64,
+) -> Option<u64> {
+    if !(p_bar > 0.0) || from >= until {
+        return None;
+    }
+    let skip = geometric_failures(rng, p_bar.min(1.0));
+    from.checked_add(skip).filter(|&k| k < until)
+}
+
+/// Whether a candidate drawn with bound `p_bar` is kept when the per-tick
+/// probability at its tick is `p` (`p <= p_bar`): with probability
+/// `p / p_bar`, no draw when that is 1 or more.
+pub fn accept<R: Rng + ?Sized>(rng: &mut R, p: f64, p_bar: f64) -> bool {
+    let a = p.clamp(0.0, 1.0) / p_bar;
+    a >= 1.0 || rng.random::<f64>() < a
+}
+
+/// First success in `[from, until)` by lazy thinning against one bound
+/// `p_bar >= p(k)`, exactly as the kernel drives [`next_candidate`] and
+/// [`accept`] (`p` is called once per candidate, in tick order, so it may
+/// depend on what happened before that tick). For tests.
+pub fn first_success_lazy<R: Rng + ?Sized>(
+    rng: &mut R,
+    from: u64,
+    until: u64,
+    p_bar: f64,
+    mut p: impl FnMut(u64) -> f64,
+) -> Option<u64> {
+    let mut from = from;
+    while let Some(k) = next_candidate(rng, from, until, p_bar) {
+        if accept(rng, p(k), p_bar) {
+            return Some(k);
+        }
+        from = k + 1;
     }
     None
 }

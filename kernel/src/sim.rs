@@ -4,19 +4,70 @@
 //! predicted from a trajectory that has since changed, re-predict and move
 //! on; otherwise accrue the continuous costs up to its time, apply it to the
 //! robot's state machine (`controller`), and re-predict only the robots it
-//! touched (`prediction`).
+//! touched (`prediction`). Two kinds of popped entries are bookkeeping, not
+//! events: a cell crossing (the robot moves in the grid and is re-predicted)
+//! and a rejected decision candidate (the robot draws its next candidate).
+//!
+//! The decision box (docs/model.md section 5): waiting robots draw decision
+//! candidates against one bound `p_bar` that holds while F stays at or above
+//! `f_low` and N_w at or below `nw_high` and the policy's thresholds do not
+//! fall (a T3 window). Only leaving the box re-draws every waiting robot.
 
 use crate::allocation::{Observables, Policy};
 use crate::config::Config;
 use crate::energy::Ledger;
 use crate::event_queue::{Calendar, Event, EventKey};
+use crate::grid::Grid;
 use crate::metrics::{energy_efficiency, mean_avoidances, Series, TickSampler};
 use crate::trace::{FoodRecord, Header, Record, Segment, Summary, TraceSink, VERSION};
 use crate::world::{State, World};
 
 /// How many events may share one instant before the run is declared Zeno
-/// (a zero-time loop). Generous: a crowded instant touches each robot a few times.
+/// (a zero-time loop), at least; the limit is this or 10 per robot, whichever
+/// is larger. Generous: a crowded instant touches each robot a few times
+/// (and at one tick every waiting robot may decide).
 const MAX_EVENTS_PER_INSTANT: u64 = 10_000;
+
+/// Smallest width of the decision box in F (items): below `f_low = F - width`
+/// the bound no longer holds and every waiting robot draws again.
+const BOX_MIN_WIDTH: f64 = 0.25;
+/// The box is at least this many control periods of F's current fall wide,
+/// so that in a large swarm (F falling fast) it is not left at every event.
+const BOX_PERIODS: f64 = 2.0;
+/// How far (in eq. 5's theta) N_w may rise inside the box: `nw_high =
+/// N_w + max(1, ceil(BOX_THETA L))` for policies that read N_w.
+const BOX_THETA: f64 = 0.25;
+
+/// Cell side the grid aims for (m): measured fastest at the paper's
+/// density (docs/model.md section 6); never below the interaction range.
+pub const GRID_TARGET_CELL: f64 = 0.6;
+/// Below this many robots the grid has one cell: a scan of a few robots
+/// costs less than the cell-crossing events a finer grid adds.
+pub const GRID_MIN_ROBOTS: usize = 64;
+
+/// How the spatial index is laid out. It never changes what a run
+/// computes (tested: identical traces for any choice), only its speed.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum GridChoice {
+    /// One cell below `GRID_MIN_ROBOTS` robots, else cells of about
+    /// `GRID_TARGET_CELL`.
+    #[default]
+    Auto,
+    /// `k x k` cells (clamped so a cell is never smaller than the
+    /// interaction range).
+    Cells(usize),
+}
+
+/// How a run advances time.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum Integrator {
+    /// Exact, event to event (the kernel).
+    #[default]
+    Event,
+    /// The fixed-step reference (`stepped`): every `dt` seconds, move and
+    /// test. Not exact; a baseline and a cross-check.
+    Stepped { dt: f64 },
+}
 
 /// A run applying more events than this per robot per simulated second is
 /// stopped: a safety net against accumulating (Zeno) cascades, far above
@@ -31,6 +82,11 @@ pub struct RunOptions {
     /// Re-verify the world after every event (slow; for tests): the Wait
     /// count the policies see (N_w of eq. 5), non-overlap, walls, ledger.
     pub check_invariants: bool,
+    /// Spatial index layout (speed only).
+    pub grid: GridChoice,
+    /// Event-driven (default) or the fixed-step reference. Unlike the
+    /// other options this changes what a run computes.
+    pub integrator: Integrator,
 }
 
 /// What a run produced.
@@ -42,6 +98,13 @@ pub struct RunResult {
     /// (incremental net energy, closed-form net energy) at the end.
     pub ledger_identity: (f64, f64),
     pub series: Option<Series>,
+    /// Bookkeeping entries popped besides events: cell crossings, rejected
+    /// decision candidates, and how often the decision box was left.
+    pub cell_crossings: u64,
+    pub rejected_candidates: u64,
+    pub box_resets: u64,
+    /// Grid cells per side used.
+    pub grid_cells: usize,
 }
 
 /// Why a run could not finish.
@@ -75,14 +138,30 @@ pub(crate) struct Sim<'a> {
     pub n_wait: usize,
     /// Robots to re-predict once the current event is applied.
     pub touched: Vec<usize>,
-    /// F's level or slope, or the policy's inputs, changed during this event.
+    /// F's level or slope, or N_w, changed during this event: the box is
+    /// checked and the F-level clock re-aimed.
     pub inputs_changed: bool,
-    /// The F level last crossed by the F-level clock: only lower levels are
-    /// looked for until a deposit lifts F again (without this, rounding
-    /// could find the same crossing again at once).
-    pub level_floor: f64,
+    /// The policy's thresholds may have fallen (a T3 window): the box is left.
+    pub box_invalid: bool,
+    /// The spatial index.
+    pub grid: Grid,
+    /// Each robot's earliest non-decision prediction from its last full
+    /// prediction (a waiting robot's decision is re-drawn without it).
+    pub geo: Vec<Option<(f64, Event)>>,
+    /// The bound each waiting robot's pending candidate was drawn with.
+    pub p_bar: Vec<f64>,
+    /// Robots in Wait (any order) and each robot's place in that list.
+    pub waiting: Vec<u32>,
+    pub wait_pos: Vec<u32>,
+    /// Robots in Capture heading for each food slot.
+    pub capturers: Vec<Vec<u32>>,
+    pub dbox: DecisionBox,
     pub events: u64,
     pub stale: u64,
+    pub crossings: u64,
+    pub rejected: u64,
+    pub box_resets: u64,
+    pub bound_violations: u64,
     pub check_invariants: bool,
     // Derived constants.
     pub reach: f64,
@@ -90,6 +169,18 @@ pub(crate) struct Sim<'a> {
     pub t2: f64,
     pub camera: f64,
     pub touch: f64,
+}
+
+/// The box of swarm states in which each waiting robot's bound `p_bar`
+/// holds: F >= `f_low` (so S <= F_d - f_low) and N_w <= `nw_high`, within
+/// one T3 window. `f_ref` is F when the box was set: a rise of F beyond
+/// `f_ref + 2 width` re-tightens it.
+#[derive(Clone, Copy, Debug)]
+pub struct DecisionBox {
+    pub f_low: f64,
+    pub f_ref: f64,
+    pub width: f64,
+    pub nw_high: usize,
 }
 
 impl<'a> Sim<'a> {
@@ -122,6 +213,24 @@ impl<'a> Sim<'a> {
         let n = world.robots.len();
         let mut ledger = Ledger::new(cfg);
         ledger.n_active = 0;
+        // A hair above the range, so cells are strictly wider than it.
+        let range = cfg.interaction_range() * (1.0 + 1e-9) + 1e-9;
+        let k = match opts.grid {
+            GridChoice::Auto if n < GRID_MIN_ROBOTS => 1,
+            GridChoice::Auto => Grid::cells_per_side(cfg.arena_side, range, GRID_TARGET_CELL),
+            GridChoice::Cells(k) => k.min(Grid::cells_per_side(cfg.arena_side, range, range)),
+        };
+        let k = match opts.integrator {
+            Integrator::Event => k,
+            Integrator::Stepped { .. } => 1,
+        };
+        let mut grid = Grid::new(cfg.arena_side, k, n, world.food.len());
+        for (i, r) in world.robots.iter().enumerate() {
+            grid.insert_robot(i, grid.cell_of(r.p));
+        }
+        for (slot, f) in world.food.iter().enumerate() {
+            grid.insert_food(slot, grid.cell_of(f.p));
+        }
         Sim {
             cfg,
             ledger,
@@ -143,9 +252,25 @@ impl<'a> Sim<'a> {
             n_wait: n,
             touched: Vec::with_capacity(n),
             inputs_changed: false,
-            level_floor: f64::INFINITY,
+            box_invalid: false,
+            grid,
+            geo: vec![None; n],
+            p_bar: vec![0.0; n],
+            waiting: (0..n as u32).collect(),
+            wait_pos: (0..n as u32).collect(),
+            capturers: vec![Vec::new(); world.food.len()],
+            dbox: DecisionBox {
+                f_low: f64::INFINITY,
+                f_ref: f64::INFINITY,
+                width: BOX_MIN_WIDTH,
+                nw_high: n,
+            },
             events: 0,
             stale: 0,
+            crossings: 0,
+            rejected: 0,
+            box_resets: 0,
+            bound_violations: 0,
             check_invariants: opts.check_invariants,
             reach: cfg.sensing_reach(),
             t1: cfg.tick_time(cfg.t1_steps),
@@ -157,6 +282,18 @@ impl<'a> Sim<'a> {
     }
 
     fn start(&mut self, seed: u64) {
+        self.write_header(seed);
+        let end = self.cfg.duration();
+        self.calendar
+            .schedule(self.slot_end(), end, Event::MissionEnd);
+        self.schedule_window(1);
+        self.set_box();
+        for i in 0..self.world.robots.len() {
+            self.predict(i);
+        }
+    }
+
+    pub(crate) fn write_header(&mut self, seed: u64) {
         if self.trace.enabled() {
             let c = self.cfg;
             self.trace.write(&Record::Header(Header {
@@ -175,14 +312,90 @@ impl<'a> Sim<'a> {
                 manifest: None,
             }));
         }
-        let end = self.cfg.duration();
-        self.calendar
-            .schedule(self.slot_end(), end, Event::MissionEnd);
-        self.schedule_window(1);
+    }
+
+    /// Sets the decision box around the swarm as it is now and aims the
+    /// F-level clock at its floor. Does not re-draw anyone (`reset_box` does).
+    fn set_box(&mut self) {
+        let f = self.ledger.food_at(self.now.t);
+        let fd = self.cfg.desired_food;
+        let width = BOX_MIN_WIDTH
+            .max(BOX_PERIODS * self.ledger.food_slope().abs() * self.cfg.control_period);
+        // Well above F_d no draw can succeed (S <= 0): the floor is F_d
+        // itself and the bound is 0 (no candidates) until F falls to it.
+        let f_low = if f >= fd + width { fd } else { f - width };
+        let n = self.world.robots.len();
+        let nw_high = if self.policy.reads_n_wait() {
+            let dn = ((BOX_THETA * self.world.side).ceil() as usize).max(1);
+            (self.n_wait + dn).min(n)
+        } else {
+            n
+        };
+        self.dbox = DecisionBox {
+            f_low,
+            f_ref: f,
+            width,
+            nw_high,
+        };
         self.schedule_food_level();
-        for i in 0..self.world.robots.len() {
-            self.predict(i);
+    }
+
+    /// Leaves the box: a new one around the swarm as it is, and every
+    /// waiting robot draws its next candidate against the new bound (its
+    /// pending candidate is discarded; the geometric law is memoryless).
+    fn reset_box(&mut self) {
+        self.box_resets += 1;
+        self.set_box();
+        for w in 0..self.waiting.len() {
+            let i = self.waiting[w] as usize;
+            self.predict_decision(i);
         }
+    }
+
+    /// Bound on waiting robot `i`'s P_f over the box: P_f is non-decreasing
+    /// in S and in N_w, and reports only raise thresholds (the `Policy`
+    /// contract), so its value at S = F_d - f_low and N_w = nw_high bounds
+    /// every tick inside the box. `f_low` is lowered by a relative 1e-12 so
+    /// that F computed at the exact crossing tick (rounded) stays above it.
+    pub(crate) fn decision_bound(&self, i: usize) -> f64 {
+        let b = &self.dbox;
+        let f_low = b.f_low - 1e-12 * b.f_low.abs().max(1.0);
+        let s = crate::allocation::stimulus(self.cfg.desired_food, f_low);
+        let obs = Observables {
+            n_wait: b.nw_high,
+            ..self.observables()
+        };
+        self.policy
+            .p_forage(i, self.world.robots[i].n, s, &obs)
+            .clamp(0.0, 1.0)
+    }
+
+    /// P_f of waiting robot `i` at tick `tick`, from the swarm as it is.
+    pub(crate) fn p_now(&self, i: usize, tick: u64) -> f64 {
+        let f = self.ledger.food_at(self.cfg.tick_time(tick));
+        if f > self.cfg.buffer_food {
+            return 0.0;
+        }
+        let s = crate::allocation::stimulus(self.cfg.desired_food, f);
+        self.policy
+            .p_forage(i, self.world.robots[i].n, s, &self.observables())
+    }
+
+    /// A candidate decision of robot `i` at `tick` has come: kept with
+    /// probability P_f(now) / p_bar (then it is a decision event), else the
+    /// robot draws its next candidate.
+    fn try_decision(&mut self, i: usize, tick: u64) -> bool {
+        let p = self.p_now(i, tick);
+        let p_bar = self.p_bar[i];
+        if p > p_bar * (1.0 + 1e-9) {
+            self.bound_violations += 1;
+        }
+        let keep = crate::sampler::accept(&mut self.world.robots[i].decision_rng, p, p_bar);
+        if !keep {
+            self.rejected += 1;
+            self.predict_decision(i);
+        }
+        keep
     }
 
     /// Schedules the start of T3 window `index`, if it falls within the mission.
@@ -194,29 +407,20 @@ impl<'a> Sim<'a> {
         }
     }
 
-    /// The F levels the F-level clock watches, highest first.
-    fn food_levels(&self) -> [f64; 2] {
-        [self.cfg.buffer_food, self.cfg.desired_food]
-    }
-
-    /// Schedules the next time F(t) falls to the buffer or to F_d.
+    /// Schedules the next time F(t) falls to the box floor `f_low`.
     pub fn schedule_food_level(&mut self) {
         let slot = self.slot_level();
         let f = self.ledger.food_at(self.now.t);
         let slope = self.ledger.food_slope();
-        let below = f.min(self.level_floor);
-        let level = self.food_levels().into_iter().find(|&l| l < below);
-        match level {
-            Some(l) if slope < 0.0 => {
-                let t = self.now.t + (f - l) / -slope;
-                if t.is_finite() && t <= self.cfg.duration() {
-                    self.calendar.schedule(slot, t, Event::FoodLevel);
-                    return;
-                }
-                self.calendar.cancel(slot);
+        let l = self.dbox.f_low;
+        if slope < 0.0 && f > l {
+            let t = self.now.t + (f - l) / -slope;
+            if t.is_finite() && t <= self.cfg.duration() {
+                self.calendar.schedule(slot, t, Event::FoodLevel);
+                return;
             }
-            _ => self.calendar.cancel(slot),
         }
+        self.calendar.cancel(slot);
     }
 
     /// Whether an event still describes the world as it is.
@@ -234,11 +438,12 @@ impl<'a> Sim<'a> {
 
     fn run_loop(&mut self) -> Result<(), RunError> {
         let mut instant = (f64::NEG_INFINITY, 0u64);
+        let per_instant = MAX_EVENTS_PER_INSTANT.max(10 * self.world.robots.len() as u64);
         while let Some((key, event)) = self.calendar.pop() {
             self.now = key;
             if key.t == instant.0 {
                 instant.1 += 1;
-                if instant.1 > MAX_EVENTS_PER_INSTANT {
+                if instant.1 > per_instant {
                     return Err(RunError::Zeno {
                         t: key.t,
                         count: instant.1,
@@ -254,6 +459,16 @@ impl<'a> Sim<'a> {
                 self.predict(key.slot);
                 continue;
             }
+            match event {
+                Event::CellCross { to } => {
+                    self.crossings += 1;
+                    self.grid.move_robot(key.slot, to);
+                    self.predict(key.slot);
+                    continue;
+                }
+                Event::Decision { tick } if !self.try_decision(key.slot, tick) => continue,
+                _ => {}
+            }
             self.ticks.before(key.t, &self.ledger);
             self.ledger.advance(key.t);
             self.events += 1;
@@ -268,20 +483,14 @@ impl<'a> Sim<'a> {
                 Event::MissionEnd => return Ok(()),
                 Event::Window { index } => {
                     if self.policy.on_window(key.t, self.ledger.food()) {
-                        self.inputs_changed = true;
+                        self.box_invalid = true;
                     }
                     self.trace_event(crate::trace::EventKind::Window, None, None);
                     self.schedule_window(index + 1);
                 }
                 Event::FoodLevel => {
-                    // Waiting robots wake up when F falls to F_d (see `prediction`).
-                    let f = self.ledger.food();
-                    self.level_floor = self
-                        .food_levels()
-                        .into_iter()
-                        .min_by(|a, b| (a - f).abs().total_cmp(&(b - f).abs()))
-                        .expect("two levels");
-                    self.inputs_changed = true;
+                    // F fell to the box floor: the bound no longer holds.
+                    self.box_invalid = true;
                 }
                 robot_event => {
                     // The robot whose slot this was has no pending event now.
@@ -326,19 +535,45 @@ impl<'a> Sim<'a> {
         if (inc - closed).abs() > 1e-9 * closed.abs().max(self.cfg.food_energy) {
             return Err(format!("ledger {inc} vs {closed}"));
         }
+        if self.bound_violations > 0 {
+            return Err("a decision probability exceeded its box bound".into());
+        }
+        if self.waiting.len() != waiting {
+            return Err("the waiting list disagrees with the states".into());
+        }
+        for (i, r) in robots.iter().enumerate() {
+            let c = self.grid.cell_of(r.pos(t));
+            let held = self.grid.robot_cell(i);
+            let k = self.grid.k as i64;
+            let (dx, dy) = (
+                (c as i64 % k - held as i64 % k).abs(),
+                (c as i64 / k - held as i64 / k).abs(),
+            );
+            if dx > 1 || dy > 1 {
+                return Err(format!("robot {i} is far from its grid cell"));
+            }
+        }
         Ok(())
     }
 
-    /// Re-predicts every robot the event touched, and, when F or the policy's
-    /// inputs changed, every waiting robot and the F-level clock.
+    /// Re-predicts every robot the event touched; leaves the decision box
+    /// if the swarm left it, else re-aims the F-level clock if F changed.
     fn repredict(&mut self) {
-        if self.inputs_changed {
+        if self.inputs_changed || self.box_invalid {
             self.inputs_changed = false;
-            self.schedule_food_level();
-            for (i, r) in self.world.robots.iter().enumerate() {
-                if r.state == State::Wait {
-                    self.touched.push(i);
-                }
+            let f = self.ledger.food();
+            let b = self.dbox;
+            let left = self.box_invalid
+                // At the floor itself (an event at the clock's instant, ordered
+                // before it) the box is left too: F only falls from there.
+                || f <= b.f_low
+                || self.n_wait > b.nw_high
+                || f > b.f_ref + 2.0 * b.width;
+            self.box_invalid = false;
+            if left {
+                self.reset_box();
+            } else {
+                self.schedule_food_level();
             }
         }
         self.touched.sort_unstable();
@@ -394,6 +629,10 @@ impl<'a> Sim<'a> {
             stale_events: self.stale,
             ledger_identity: self.ledger.identity(),
             series: self.ticks.take_series(),
+            cell_crossings: self.crossings,
+            rejected_candidates: self.rejected,
+            box_resets: self.box_resets,
+            grid_cells: self.grid.k,
         }
     }
 }
@@ -407,6 +646,11 @@ pub fn run(
     opts: RunOptions,
 ) -> Result<RunResult, RunError> {
     let mut sim = Sim::new(cfg, policy, seed, trace, opts);
+    if let Integrator::Stepped { dt } = opts.integrator {
+        sim.write_header(seed);
+        sim.run_stepped(dt)?;
+        return Ok(sim.finish());
+    }
     sim.start(seed);
     sim.run_loop()?;
     Ok(sim.finish())

@@ -232,14 +232,17 @@ impl World {
     }
 
     /// Outward normals of every obstacle robot `i` touches at `t`: robots
-    /// within sensing `reach` and walls within the body radius.
-    pub fn contact_normals(&self, i: usize, t: f64, reach: f64) -> Vec<Vec2> {
+    /// among `candidates` (every robot that can be within `reach`, in the
+    /// order the normals are wanted) within sensing `reach`, and walls
+    /// within the body radius.
+    pub fn contact_normals(&self, i: usize, t: f64, reach: f64, candidates: &[usize]) -> Vec<Vec2> {
         let p = self.robots[i].pos(t);
         let mut normals = Vec::new();
-        for (j, other) in self.robots.iter().enumerate() {
+        for &j in candidates {
             if j == i {
                 continue;
             }
+            let other = &self.robots[j];
             let d = p - other.pos(t);
             let dist = d.norm();
             if dist <= reach + CONTACT_TOL && dist > 0.0 {

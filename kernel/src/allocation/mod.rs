@@ -5,11 +5,12 @@
 //! observables into a foraging probability P_f per robot; the kernel samples
 //! the per-tick Bernoulli(P_f) decisions (see `sampler`).
 //!
-//! Contract every policy keeps, which the exact sampler relies on: between
-//! two events, P_f changes only through the stimulus S(t), and is
-//! non-decreasing in S. Since F(t) only falls between events (costs accrue,
-//! deliveries are events), S only rises, so P_f at the end of a stretch of
-//! ticks bounds it on the whole stretch.
+//! Contract every policy keeps, which the exact sampler relies on (the
+//! decision box of `sim`, docs/model.md section 5): P_f is non-decreasing
+//! in the stimulus S and in N_w; a report ([`Policy::on_report`]) never
+//! raises any robot's P_f; anything else that may raise it happens in
+//! [`Policy::on_window`], which then returns true. So P_f evaluated at the
+//! box's largest S and largest N_w bounds every tick inside the box.
 
 mod artm;
 mod frtm;
@@ -79,8 +80,14 @@ pub trait Policy: Send {
     }
 
     /// `robot` arrived in the nest at `t` reporting `avoidances` since its
-    /// last report. Returns whether the policy's state changed.
+    /// last report. Returns whether the policy's state changed. Must never
+    /// raise P_f (see the module contract).
     fn on_report(&mut self, _robot: usize, _avoidances: u64, _t: f64) -> bool {
+        false
+    }
+
+    /// Whether P_f reads N_w (then it must be non-decreasing in it).
+    fn reads_n_wait(&self) -> bool {
         false
     }
 }

@@ -31,8 +31,14 @@ impl Policy for Rtsm {
     }
 
     fn on_report(&mut self, _robot: usize, avoidances: u64, _t: f64) -> bool {
+        // m only grows within a window, so theta only rises: P_f only falls.
         self.m += avoidances;
         avoidances > 0
+    }
+
+    fn reads_n_wait(&self) -> bool {
+        // Eq. 5: theta falls as N_w rises, so P_f (eq. 8) rises with N_w.
+        true
     }
 }
 

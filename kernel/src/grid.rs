@@ -1,0 +1,228 @@
+//! The spatial index: a uniform grid of square cells (a cell list) over the
+//! arena, holding which robots and which food slots lie in each cell.
+//!
+//! What it owns: cell membership only. Positions stay in `world`; the grid
+//! is an index over them that the predictor and the controller query so
+//! that one prediction looks at the robots and items of the 3 x 3 cells
+//! around a robot instead of the whole arena.
+//!
+//! Why it is exact: the cell side `h` is at least the largest distance at
+//! which anything interacts (sensing reach plus obstacle awareness, camera
+//! range; `Config::interaction_range`). Two things in cells that are not
+//! neighbours are then more than `h` apart in x or in y, so nothing can
+//! happen between them before one of them crosses into a new cell. A
+//! robot's crossing of a cell boundary is itself predicted
+//! ([`Grid::next_crossing`]) and becomes an event (`Event::CellCross`) that
+//! moves the robot to its new cell and re-predicts it against its new
+//! neighbourhood. Membership changes only by index arithmetic (the cell
+//! next door in the direction of motion), never by re-flooring a position,
+//! so rounding cannot make a robot oscillate between two cells.
+//!
+//! With one cell (`k = 1`) the grid is a plain list of everything and no
+//! crossing is ever predicted: the paper's 15 robots use that.
+
+use crate::geometry::Vec2;
+
+/// Cells per side above which the grid stops growing (memory bound: two
+/// `Vec` headers per cell).
+const MAX_CELLS_PER_SIDE: usize = 4096;
+
+/// Cell list over the square `[0, side]^2`.
+#[derive(Clone, Debug)]
+pub struct Grid {
+    /// Cells per side.
+    pub k: usize,
+    /// Cell side, `side / k`.
+    pub h: f64,
+    robots: Vec<Vec<u32>>,
+    food: Vec<Vec<u32>>,
+    robot_cell: Vec<u32>,
+    food_cell: Vec<u32>,
+}
+
+impl Grid {
+    /// The number of cells per side for an arena of `side` with cells no
+    /// smaller than `min_cell`, `target_cell` wide if possible.
+    pub fn cells_per_side(side: f64, min_cell: f64, target_cell: f64) -> usize {
+        let h = target_cell.max(min_cell);
+        let k = (side / h).floor();
+        if k.is_finite() && k >= 1.0 {
+            (k as usize).min(MAX_CELLS_PER_SIDE)
+        } else {
+            1
+        }
+    }
+
+    /// An empty grid of `k x k` cells over `[0, side]^2`.
+    pub fn new(side: f64, k: usize, n_robots: usize, n_food: usize) -> Self {
+        let k = k.max(1);
+        Grid {
+            k,
+            h: side / k as f64,
+            robots: vec![Vec::new(); k * k],
+            food: vec![Vec::new(); k * k],
+            robot_cell: vec![0; n_robots],
+            food_cell: vec![0; n_food],
+        }
+    }
+
+    /// The cell holding point `p` (clamped into the arena).
+    pub fn cell_of(&self, p: Vec2) -> u32 {
+        let ix = self.axis_index(p.x);
+        let iy = self.axis_index(p.y);
+        (iy * self.k + ix) as u32
+    }
+
+    fn axis_index(&self, x: f64) -> usize {
+        if self.k == 1 {
+            return 0;
+        }
+        let i = (x / self.h).floor();
+        if i.is_nan() || i < 0.0 {
+            0
+        } else {
+            (i as usize).min(self.k - 1)
+        }
+    }
+
+    pub fn robot_cell(&self, i: usize) -> u32 {
+        self.robot_cell[i]
+    }
+
+    pub fn food_cell(&self, slot: usize) -> u32 {
+        self.food_cell[slot]
+    }
+
+    pub fn insert_robot(&mut self, i: usize, cell: u32) {
+        self.robot_cell[i] = cell;
+        self.robots[cell as usize].push(i as u32);
+    }
+
+    pub fn move_robot(&mut self, i: usize, to: u32) {
+        let from = self.robot_cell[i];
+        remove(&mut self.robots[from as usize], i as u32);
+        self.insert_robot(i, to);
+    }
+
+    pub fn insert_food(&mut self, slot: usize, cell: u32) {
+        self.food_cell[slot] = cell;
+        self.food[cell as usize].push(slot as u32);
+    }
+
+    pub fn move_food(&mut self, slot: usize, to: u32) {
+        let from = self.food_cell[slot];
+        remove(&mut self.food[from as usize], slot as u32);
+        self.insert_food(slot, to);
+    }
+
+    /// The cells of the 3 x 3 block around `cell` that lie in the arena.
+    pub fn neighbourhood(&self, cell: u32) -> impl Iterator<Item = usize> + '_ {
+        let k = self.k;
+        let (cx, cy) = (cell as usize % k, cell as usize / k);
+        let xs = cx.saturating_sub(1)..=(cx + 1).min(k - 1);
+        let ys = cy.saturating_sub(1)..=(cy + 1).min(k - 1);
+        ys.flat_map(move |y| xs.clone().map(move |x| y * k + x))
+    }
+
+    /// Robots in the 3 x 3 block around `cell` (order: by cell, then by
+    /// insertion; callers that need an order-free result break ties by id).
+    pub fn robots_near(&self, cell: u32) -> impl Iterator<Item = usize> + '_ {
+        self.neighbourhood(cell)
+            .flat_map(move |c| self.robots[c].iter().map(|&i| i as usize))
+    }
+
+    /// Food slots in the 3 x 3 block around `cell`.
+    pub fn food_near(&self, cell: u32) -> impl Iterator<Item = usize> + '_ {
+        self.neighbourhood(cell)
+            .flat_map(move |c| self.food[c].iter().map(|&i| i as usize))
+    }
+
+    /// When a robot in `cell`, at `p` at time `t_ref` with velocity `v`,
+    /// next crosses a boundary of its cell, and the cell it enters. Walls
+    /// are never crossed (no cell beyond them), so a robot in an edge cell
+    /// heading into the wall has no crossing on that axis.
+    pub fn next_crossing(&self, cell: u32, p: Vec2, v: Vec2, t_ref: f64) -> Option<(f64, u32)> {
+        if self.k == 1 {
+            return None;
+        }
+        let k = self.k;
+        let (cx, cy) = (cell as usize % k, cell as usize / k);
+        let axis = |c: usize, x: f64, vx: f64| -> Option<(f64, usize)> {
+            if vx > 0.0 && c + 1 < k {
+                Some((t_ref + ((c + 1) as f64 * self.h - x) / vx, c + 1))
+            } else if vx < 0.0 && c > 0 {
+                Some((t_ref + (c as f64 * self.h - x) / vx, c - 1))
+            } else {
+                None
+            }
+        };
+        let sx = axis(cx, p.x, v.x);
+        let sy = axis(cy, p.y, v.y);
+        // x before y on an exact tie (a corner): the y crossing follows at
+        // the same instant from the new cell.
+        match (sx, sy) {
+            (Some((tx, nx)), Some((ty, _))) if tx <= ty => Some((tx, (cy * k + nx) as u32)),
+            (_, Some((ty, ny))) => Some((ty, (ny * k + cx) as u32)),
+            (Some((tx, nx)), None) => Some((tx, (cy * k + nx) as u32)),
+            (None, None) => None,
+        }
+    }
+}
+
+fn remove(v: &mut Vec<u32>, x: u32) {
+    let at = v.iter().position(|&y| y == x).expect("member of its cell");
+    v.swap_remove(at);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn neighbourhood_is_clipped_at_the_walls() {
+        let g = Grid::new(4.0, 4, 0, 0);
+        assert_eq!(g.neighbourhood(0).collect::<Vec<_>>(), vec![0, 1, 4, 5]);
+        assert_eq!(g.neighbourhood(5).count(), 9);
+        assert_eq!(
+            g.neighbourhood(15).collect::<Vec<_>>(),
+            vec![10, 11, 14, 15]
+        );
+    }
+
+    #[test]
+    fn crossings_follow_the_motion() {
+        let g = Grid::new(4.0, 4, 0, 0);
+        let c = g.cell_of(Vec2::new(0.5, 0.5));
+        assert_eq!(c, 0);
+        // Moving +x at 0.1 m/s from x = 0.5: boundary x = 1 at t = 5.
+        let (t, to) = g
+            .next_crossing(c, Vec2::new(0.5, 0.5), Vec2::new(0.1, 0.0), 0.0)
+            .unwrap();
+        assert!((t - 5.0).abs() < 1e-12);
+        assert_eq!(to, 1);
+        // Into the wall: no crossing.
+        assert!(g
+            .next_crossing(c, Vec2::new(0.5, 0.5), Vec2::new(-0.1, 0.0), 0.0)
+            .is_none());
+        // One cell: never.
+        let one = Grid::new(4.0, 1, 0, 0);
+        assert!(one
+            .next_crossing(0, Vec2::new(0.5, 0.5), Vec2::new(0.1, 0.1), 0.0)
+            .is_none());
+    }
+
+    #[test]
+    fn membership_moves() {
+        let mut g = Grid::new(4.0, 4, 2, 1);
+        g.insert_robot(0, 0);
+        g.insert_robot(1, 5);
+        g.insert_food(0, 10);
+        assert_eq!(g.robots_near(0).collect::<Vec<_>>(), vec![0, 1]);
+        g.move_robot(1, 15);
+        assert_eq!(g.robots_near(0).collect::<Vec<_>>(), vec![0]);
+        assert_eq!(g.food_near(15).collect::<Vec<_>>(), vec![0]);
+        g.move_food(0, 0);
+        assert_eq!(g.food_near(15).count(), 0);
+        assert_eq!(g.food_cell(0), 0);
+    }
+}
