@@ -40,7 +40,7 @@ const BOX_THETA: f64 = 0.25;
 
 /// Cell side the grid aims for (m): measured fastest at the paper's
 /// density (docs/model.md section 6); never below the interaction range.
-pub const GRID_TARGET_CELL: f64 = 0.6;
+pub const GRID_TARGET_CELL: f64 = 0.4;
 /// Below this many robots the grid has one cell: a scan of a few robots
 /// costs less than the cell-crossing events a finer grid adds.
 pub const GRID_MIN_ROBOTS: usize = 64;

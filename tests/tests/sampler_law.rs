@@ -29,7 +29,7 @@
 //! choices.
 
 use kernel::rng::{stream, Purpose};
-use kernel::sampler::{first_success, first_success_naive};
+use kernel::sampler::{first_success, first_success_lazy, first_success_naive};
 use rand::RngCore;
 use statrs::distribution::{ChiSquared, ContinuousCDF};
 
@@ -434,6 +434,31 @@ fn invalidated_prediction_matches_naive_piecewise_law() {
                 _ => first_success(r, CUT, UNTIL, p_after_cut, |_, b| p_after_cut(b)),
             }
         }),
+    });
+}
+
+/// Case (e), the kernel's own path (the decision box): one bound `p_bar`
+/// over the whole window, candidates drawn ahead with it, each accepted
+/// with probability p(k)/p_bar evaluated lazily at its tick. p rises
+/// inside the box with no re-draw at all (as when N_w rises or F falls):
+/// 0.001 on [50, 1800), 0.004 on [1800, 12000); p_bar = 0.02 bounds both.
+#[test]
+fn lazy_box_thinning_matches_naive_law() {
+    const P_BAR: f64 = 0.02;
+    fn p_box(k: u64) -> f64 {
+        if k < CUT {
+            0.001
+        } else {
+            0.004
+        }
+    }
+    check(Case {
+        name: "(e) lazy thinning against one bound 0.02, p stepping up 0.001 -> 0.004 at 1800",
+        id: 9,
+        from: FROM,
+        until: UNTIL,
+        p: Box::new(p_box),
+        fast: Box::new(|r: &mut dyn RngCore| first_success_lazy(r, FROM, UNTIL, P_BAR, p_box)),
     });
 }
 

@@ -1,0 +1,67 @@
+//! The spatial grid is a pure accelerator: a run is the same, byte for
+//! byte, whatever the number of cells (docs/model.md section 6).
+//!
+//! Method: the 4 m paper scenario scaled to 150 robots (side 12.6 m, the
+//! paper's density; the bench's scaling rule), 300 s, three policies and
+//! two seeds, traced with one cell (every query scans everything, no
+//! crossing events) and with the automatic grid (21 x 21 cells and
+//! thousands of cell-crossing events), with every invariant re-verified
+//! after every event (non-overlap, the decision bound, grid membership).
+//! The traces must be identical.
+
+use kernel::trace::JsonLines;
+use kernel::{Config, GridChoice, PolicyKind, RunOptions};
+
+fn scaled(n: usize) -> Config {
+    let base = Config::default();
+    let s = n as f64 / base.n_robots as f64;
+    Config {
+        n_robots: n,
+        arena_side: base.arena_side * s.sqrt(),
+        nest_radius: base.nest_radius * s.sqrt(),
+        n_food: (base.n_food as f64 * s).round() as usize,
+        initial_food: base.initial_food * s,
+        desired_food: base.desired_food * s,
+        buffer_food: base.buffer_food * s,
+        swarm_cost_per_step: base.swarm_cost_per_step * s,
+        mission_steps: 3000,
+        ..base
+    }
+}
+
+fn trace(cfg: &Config, policy: PolicyKind, seed: u64, grid: GridChoice) -> (Vec<u8>, u64, usize) {
+    let mut sink = JsonLines::new(Vec::new());
+    let opts = RunOptions {
+        check_invariants: true,
+        grid,
+        ..RunOptions::default()
+    };
+    let res = kernel::run_policy(cfg, policy, seed, &mut sink, opts)
+        .unwrap_or_else(|e| panic!("{policy} seed {seed} {grid:?}: {e}"));
+    (
+        sink.finish().expect("in memory"),
+        res.cell_crossings,
+        res.grid_cells,
+    )
+}
+
+#[test]
+fn traces_do_not_depend_on_the_grid() {
+    let cfg = scaled(150);
+    cfg.validate().expect("scaled config is valid");
+    for policy in PolicyKind::ALL {
+        for seed in [1, 2] {
+            let (one, c1, k1) = trace(&cfg, policy, seed, GridChoice::Cells(1));
+            let (auto, c2, k2) = trace(&cfg, policy, seed, GridChoice::Auto);
+            assert_eq!((c1, k1), (0, 1));
+            assert!(
+                k2 > 10 && c2 > 1000,
+                "{policy} seed {seed}: {k2} cells, {c2} crossings"
+            );
+            assert!(
+                one == auto,
+                "{policy} seed {seed}: traces differ with the grid"
+            );
+        }
+    }
+}
