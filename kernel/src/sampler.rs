@@ -75,7 +75,8 @@ pub fn next_candidate<R: Rng + ?Sized>(
     until: u64,
     p_bar: f64,
 ) -> Option<u64> {
-    if !(p_bar > 0.0) || from >= until {
+    // NaN or non-positive bounds give no candidate.
+    if p_bar.is_nan() || p_bar <= 0.0 || from >= until {
         return None;
     }
     let skip = geometric_failures(rng, p_bar.min(1.0));

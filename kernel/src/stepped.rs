@@ -140,10 +140,8 @@ impl Sim<'_> {
                         self.fire(i, Event::FoodSeen { slot, item });
                     }
                 }
-                State::Delivery | State::Return => {
-                    if self.world.in_nest(p) {
-                        self.fire(i, Event::NestEntered);
-                    }
+                State::Delivery | State::Return if self.world.in_nest(p) => {
+                    self.fire(i, Event::NestEntered);
                 }
                 _ => {}
             }

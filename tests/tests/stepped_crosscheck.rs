@@ -17,6 +17,7 @@
 //!   items passed over between steps) at least one z exceeds `Z_AGREE`,
 //!   so the test can tell a coarse stepper from the exact kernel (it has
 //!   power) and would fail if the stepper ignored dt.
+//!
 //! Fixed seeds: the outcome is deterministic.
 
 use kernel::trace::NoTrace;
