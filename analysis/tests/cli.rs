@@ -196,3 +196,43 @@ fn a_repeated_policy_runs_once() {
         .count();
     assert_eq!(cells, 1, "{text}");
 }
+
+#[test]
+fn stepped_integrator_runs_and_bad_steps_exit_2() {
+    let o = bin()
+        .args([
+            "run",
+            "--json",
+            "--policy",
+            "rtsm",
+            "--integrator",
+            "stepped",
+            "--config",
+        ])
+        .arg(fixture("paper-L4.json"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(v["events"].as_u64().unwrap() > 100);
+    for bad in [
+        &["--integrator", "stepped", "--dt", "0"][..],
+        &["--integrator", "stepped", "--dt", "nan"][..],
+        &["--dt", "0.1"][..],
+        &["--integrator", "rk4"][..],
+    ] {
+        let o = bin()
+            .args(["run", "--config"])
+            .arg(fixture("paper-L4.json"))
+            .args(bad)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{bad:?}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{bad:?}: {err}");
+        assert!(
+            err.contains("dt") || err.contains("integrator"),
+            "{bad:?}: {err}"
+        );
+    }
+}
