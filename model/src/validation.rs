@@ -131,7 +131,7 @@ fn simulate(
 ) -> Result<RunCurves, ValidationError> {
     let opts = RunOptions {
         series: true,
-        check_invariants: false,
+        ..RunOptions::default()
     };
     let res = kernel::run_policy(cfg, policy, seed, &mut NoTrace, opts)
         .map_err(|e| ValidationError(format!("simulation of seed {seed} failed: {e}")))?;
