@@ -79,6 +79,16 @@ pub struct BenchReport {
     pub stepped_runs: usize,
     pub stepped_wall_s: f64,
     pub event_wall_s: f64,
+    /// The mean-field model's solve time per (arena, policy), median of 7.
+    pub model_solve_ms: Vec<ModelSolve>,
+}
+
+/// One mean-field solve time.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct ModelSolve {
+    pub config: String,
+    pub policy: String,
+    pub ms: f64,
 }
 
 fn paper_scenarios() -> Result<Vec<Scenario>, CliError> {
@@ -214,6 +224,19 @@ pub fn run(max_n: usize, paper_runs: u64, stepped_runs: u64) -> Result<BenchRepo
     let (event_wall_s, _) = serial(&small, Integrator::Event)?;
     let (stepped_wall_s, _) = serial(&small, Integrator::Stepped { dt: 0.1 })?;
 
+    eprintln!("bench: mean-field model solves");
+    let mut model_solve_ms = Vec::new();
+    for sc in paper_scenarios()? {
+        for policy in [PolicyKind::Rtsm, PolicyKind::Artm] {
+            let ms = crate::meanfield::solve_ms(&sc.config, policy, model::Options::default());
+            model_solve_ms.push(ModelSolve {
+                config: sc.label.clone(),
+                policy: policy.name().to_string(),
+                ms,
+            });
+        }
+    }
+
     let mut scaling = Vec::new();
     for &n in SCALING_N.iter().filter(|&&n| n <= max_n) {
         eprintln!("bench: scaling point N = {n}");
@@ -229,6 +252,7 @@ pub fn run(max_n: usize, paper_runs: u64, stepped_runs: u64) -> Result<BenchRepo
         stepped_runs: small.jobs(None).len(),
         stepped_wall_s,
         event_wall_s,
+        model_solve_ms,
     })
 }
 
@@ -254,6 +278,13 @@ pub fn table(r: &BenchReport) -> String {
         r.stepped_ratio,
         verdict(r.stepped_ratio >= 10.0)
     ));
+    for m in &r.model_solve_ms {
+        s.push_str(&format!(
+            "mean-field model, {} {}: solved in {:.1} ms (median of 7)\n",
+            m.config, m.policy, m.ms
+        ));
+    }
+    s.push('\n');
     s.push_str("scaling (RTSM, seed 1, paper density, fresh process per point)\n");
     s.push_str("       N  mission_s      events  bookkeeping    wall_s  ns/event  events/s   peak_rss_MB  B/robot  cells/side\n");
     for p in &r.scaling {

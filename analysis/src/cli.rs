@@ -268,6 +268,41 @@ enum Command {
         #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
         mission_steps: u64,
     },
+    /// The mean-field model beside a simulated ensemble: per-state
+    /// occupancy and F(t), the model's and the ensemble's V_f, E_e and m_v,
+    /// and the errors the statistical suite judges (docs/model.md §13).
+    Meanfield {
+        /// Scenario config (JSON), e.g. fixtures/paper-L4.json.
+        #[arg(long)]
+        config: PathBuf,
+        /// Allocation policy.
+        #[arg(long, default_value = "rtsm")]
+        policy: PolicyKind,
+        /// Simulated runs (seeds first_seed, first_seed + 1, ...), and as
+        /// many finite-swarm samples of the model.
+        #[arg(long, default_value_t = 200, value_parser = clap::value_parser!(u64).range(2..))]
+        runs: u64,
+        #[arg(long, default_value_t = 1)]
+        first_seed: u64,
+        /// Curves every this many control ticks.
+        #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..))]
+        stride: u64,
+        /// Ablations: items uniform (no harvest near the nest); straight
+        /// legs home (no rim congestion); decisions averaged over F's
+        /// shot-noise spread.
+        #[arg(long)]
+        no_depletion: bool,
+        #[arg(long)]
+        no_congestion: bool,
+        #[arg(long)]
+        food_spread: bool,
+        /// Worker threads (results never depend on it).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Write the curves and errors as JSON here (`-` for stdout).
+        #[arg(long)]
+        json: Option<PathBuf>,
+    },
     /// Checks every kernel property on a trace (exit 1 if any fails).
     Check {
         /// The config the trace was made with.
@@ -318,6 +353,60 @@ pub fn main() -> Result<(), CliError> {
             Ok(())
         }
         Command::BenchPoint { n, mission_steps } => crate::bench::point(n, mission_steps),
+        Command::Meanfield {
+            config,
+            policy,
+            runs,
+            first_seed,
+            stride,
+            no_depletion,
+            no_congestion,
+            food_spread,
+            threads,
+            json,
+        } => {
+            let cfg = load_config(&config)?;
+            let opts = model::Options {
+                stride,
+                depletion: !no_depletion,
+                congestion: !no_congestion,
+                food_spread,
+            };
+            set_threads(threads)?;
+            let (comparison, ms) =
+                crate::meanfield::run(&cfg, policy, runs as usize, first_seed, opts)?;
+            let label = config
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            print!("{}", crate::meanfield::table(&label, &comparison, ms));
+            if let Some(path) = json {
+                let mut value = serde_json::to_value(&comparison).expect("serialises");
+                let extra = serde_json::json!({
+                    "config": label,
+                    "config_hash": cfg.hash(),
+                    "solve_ms": ms,
+                    "options": {
+                        "stride": stride,
+                        "depletion": opts.depletion,
+                        "congestion": opts.congestion,
+                        "food_spread": opts.food_spread,
+                    },
+                    "thresholds": {
+                        "occupancy": crate::meanfield::OCCUPANCY_THRESHOLD,
+                        "F": crate::meanfield::FOOD_THRESHOLD,
+                    },
+                    "manifest": crate::report::build_manifest(),
+                });
+                if let (Some(obj), serde_json::Value::Object(more)) = (value.as_object_mut(), extra)
+                {
+                    obj.extend(more);
+                }
+                let text = serde_json::to_string(&value).expect("serialises") + "\n";
+                write_output(&path, text.as_bytes())?;
+            }
+            Ok(())
+        }
         Command::Replicate { config, set, study } => {
             let scenarios = scenarios_from_files(&config, &set)?;
             cmd_study(scenarios, &study, false)
@@ -356,6 +445,21 @@ pub fn main() -> Result<(), CliError> {
 }
 
 /// Reads and validates a config file.
+/// Sizes rayon's global pool (`--threads`); returns the thread count.
+fn set_threads(threads: Option<usize>) -> Result<usize, CliError> {
+    match threads {
+        Some(0) => Err(CliError::Input("--threads must be at least 1".into())),
+        Some(k) => {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(k)
+                .build_global()
+                .map_err(|e| CliError::Failed(format!("--threads {k}: {e}")))?;
+            Ok(k)
+        }
+        None => Ok(rayon::current_num_threads()),
+    }
+}
+
 pub fn load_config(path: &Path) -> Result<Config, CliError> {
     load_config_with(path, &[])
 }
@@ -519,17 +623,7 @@ fn run_study(scenarios: Vec<Scenario>, args: &StudyArgs, series: bool) -> Result
             policies.push(*p);
         }
     }
-    let threads = match args.threads {
-        Some(0) => return Err(CliError::Input("--threads must be at least 1".into())),
-        Some(k) => {
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(k)
-                .build_global()
-                .map_err(|e| CliError::Failed(format!("--threads {k}: {e}")))?;
-            k
-        }
-        None => rayon::current_num_threads(),
-    };
+    let threads = set_threads(args.threads)?;
     let seeding = match args.first_seed {
         Some(f) => Seeding::Consecutive(f),
         None => Seeding::Derived(args.seed),

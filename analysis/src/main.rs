@@ -1,4 +1,4 @@
-//! `analysis`: the command line over the `kernel` crate. A thin binary:
+//! `analysis`: the command line over the `kernel` and `model` crates. A thin binary:
 //! parse arguments, load and validate inputs, call the library, print.
 //! Bad input exits with code 2 and one line on stderr naming what is wrong;
 //! nothing is written to an output path unless the whole output is ready.
@@ -7,6 +7,7 @@ mod audit;
 mod bench;
 mod cli;
 mod journal;
+mod meanfield;
 mod output;
 mod paper;
 mod plot;

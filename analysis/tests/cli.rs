@@ -236,3 +236,88 @@ fn stepped_integrator_runs_and_bad_steps_exit_2() {
         );
     }
 }
+
+#[test]
+fn meanfield_writes_its_keys_and_rejects_bad_input() {
+    let out = scratch("mf.json");
+    let l4 = common::fixture("paper-L4.json");
+    let o = common::bin()
+        .args(["meanfield", "--config"])
+        .arg(&l4)
+        .args([
+            "--policy",
+            "artm",
+            "--runs",
+            "4",
+            "--threads",
+            "2",
+            "--json",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains("wait") && text.contains("solved in"),
+        "{text}"
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    for key in [
+        "times",
+        "states",
+        "model",
+        "sim_mean",
+        "sim_ci95_lo",
+        "sim_ci95_hi",
+        "F_model",
+        "F_sim_mean",
+        "V_f_model",
+        "V_f_sim",
+        "errors",
+    ] {
+        assert!(v.get(key).is_some(), "missing key {key}");
+    }
+    let times = v["times"].as_array().unwrap().len();
+    assert_eq!(times, 1200);
+    for s in v["states"].as_array().unwrap() {
+        let s = s.as_str().unwrap();
+        assert_eq!(v["model"][s].as_array().unwrap().len(), times);
+        assert_eq!(v["sim_ci95_hi"][s].as_array().unwrap().len(), times);
+        assert!(v["errors"][s].as_f64().unwrap() >= 0.0);
+    }
+    assert!(v["V_f_sim"]["ci95"].as_array().unwrap().len() == 2);
+
+    let bad = scratch("mf-bad.json");
+    let l4 = l4.to_str().unwrap();
+    common::rejects(
+        &[
+            "meanfield",
+            "--config",
+            l4,
+            "--runs",
+            "1",
+            "--json",
+            bad.to_str().unwrap(),
+        ],
+        "--runs",
+        Some(&bad),
+    );
+    common::rejects(
+        &[
+            "meanfield",
+            "--config",
+            "nope.json",
+            "--json",
+            bad.to_str().unwrap(),
+        ],
+        "nope.json",
+        Some(&bad),
+    );
+    common::rejects(
+        &["meanfield", "--config", l4, "--policy", "xyz"],
+        "xyz",
+        None,
+    );
+}

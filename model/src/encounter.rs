@@ -5,8 +5,10 @@
 //! an independent uniform direction the mean relative speed is 4v/pi;
 //! against a standing one it is v. Positions are taken uniform over the
 //! area robot centres can reach, except where the nest makes that false:
-//! robots stand on the nest's rim, so a robot leaving the nest crosses the
-//! waiting crowd, and a robot arriving meets the robots on the rim.
+//! robots stand on the nest's rim (they stop as their centre crosses it),
+//! so robots leaving through the rim and robots arriving at it meet the
+//! standing crowd there; only on their first trip do robots leave from the
+//! start lattice, spread over the nest's inside.
 
 use crate::geometry::TravelLaws;
 use kernel::Config;
@@ -18,10 +20,10 @@ pub struct Encounters {
     pub mobile_pair: f64,
     /// Rate at which one searcher meets one given standing robot (1/s).
     pub search_standing: f64,
-    /// Avoidances of one robot leaving the nest, per standing robot, from
-    /// the rim and from the start lattice.
-    pub exit_rim: f64,
+    /// Avoidances of one robot leaving the start lattice, per standing robot.
     pub exit_start: f64,
+    /// Share of rim departures that head inwards, across the nest.
+    inwards: f64,
     /// Standing robots per metre of rim, per standing robot (1 / 2 pi R).
     rim_density: f64,
     /// Band width 2d (m) and the sideways gain of one side-step (m).
@@ -39,8 +41,8 @@ impl Encounters {
         Self {
             mobile_pair: width * 4.0 * v / std::f64::consts::PI / laws.robot_area,
             search_standing: width * v / laws.robot_area,
-            exit_rim: width * laws.exit_path_rim / nest_area,
             exit_start: width * laws.exit_path_start / nest_area,
+            inwards: 1.0 - laws.exit_rim.p[0],
             rim_density: 1.0 / rim,
             width,
             side_step: cfg.robot_speed * cfg.side_step_time,
@@ -70,15 +72,42 @@ impl Encounters {
             return 0.0;
         }
         let x = self.width * rho;
-        let blocked = -(-x).exp_m1();
         let run = x.exp_m1() / rho;
-        blocked * (1.0 + 0.5 * run / self.side_step)
+        self.rim_blocked(standing) * (1.0 + 0.5 * run / self.side_step)
+    }
+
+    /// The chance that a robot crossing the rim meets a standing robot in
+    /// its band (the Boolean model of [`Encounters::per_arrival`]).
+    pub fn rim_blocked(&self, standing: f64) -> f64 {
+        -(-self.width * standing.max(0.0) * self.rim_density).exp_m1()
+    }
+
+    /// The chance that a robot leaving through the rim is sent back across
+    /// the nest: blocked by a standing robot ahead, it takes a heading
+    /// uniform among those pointing away from it (docs/model.md §4), which
+    /// points inwards unless the impact angle alpha tilts the allowed half
+    /// circle outwards: P(inwards) = 1 - |alpha| / pi, alpha = asin(beta)
+    /// for a uniform impact parameter beta in [-1, 1], so
+    /// E = 1 - (pi/2 - 1)/pi.
+    pub fn rim_reflection(&self, standing: f64) -> f64 {
+        let inwards = 1.0 - (std::f64::consts::FRAC_PI_2 - 1.0) / std::f64::consts::PI;
+        self.rim_blocked(standing) * inwards
+    }
+
+    /// Avoidances of one robot leaving from the rim: those heading inwards
+    /// reach the rim again across the nest, and every attempt to cross it is
+    /// blocked with chance b; a blocked robot is sent back with chance c
+    /// ([`Encounters::rim_reflection`]), so it makes 1/(1 - c) attempts.
+    pub fn per_rim_departure(&self, standing: f64) -> f64 {
+        let c = self.rim_reflection(standing);
+        self.inwards * self.rim_blocked(standing) / (1.0 - c)
     }
 
     /// Avoidances of robots leaving the nest (`from_rim` and `from_start`
     /// of them) and arriving at it, with `standing` robots in the nest.
     pub fn at_nest(&self, from_rim: f64, from_start: f64, arriving: f64, standing: f64) -> f64 {
-        (self.exit_rim * from_rim + self.exit_start * from_start) * standing
+        self.per_rim_departure(standing) * from_rim
+            + self.exit_start * from_start * standing
             + self.per_arrival(standing) * arriving
     }
 }

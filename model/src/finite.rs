@@ -210,12 +210,11 @@ pub fn run(cfg: &Config, policy: PolicyKind, fb: Feedback, stride: usize, seed: 
         let s = stimulus(cfg.desired_food, food);
         let mut departures = (0usize, 0usize);
         if s > 0.0 && food <= cfg.buffer_food {
-            for i in 0..robots.len() {
-                if robots[i].state != State::Wait || k < robots[i].eligible {
+            for (i, r) in robots.iter_mut().enumerate() {
+                if r.state != State::Wait || k < r.eligible {
                     continue;
                 }
                 let n_wait = counts[State::Wait.index()];
-                let r = &robots[i];
                 let p = match policy {
                     PolicyKind::Rtsm => p_sigmoid(
                         s,
@@ -258,7 +257,6 @@ pub fn run(cfg: &Config, policy: PolicyKind, fb: Feedback, stride: usize, seed: 
                 };
                 counts[State::Wait.index()] -= 1;
                 counts[State::Search.index()] += 1;
-                let r = &mut robots[i];
                 r.state = State::Search;
                 r.first_trip = false;
                 for (age, to) in plan {
@@ -270,7 +268,7 @@ pub fn run(cfg: &Config, policy: PolicyKind, fb: Feedback, stride: usize, seed: 
         last_departures = departures;
 
         // The T3 window closes after the decisions of its instant.
-        if cfg.t3_steps > 0 && k as u64 % cfg.t3_steps == 0 {
+        if cfg.t3_steps > 0 && (k as u64).is_multiple_of(cfg.t3_steps) {
             m_window = 0.0;
             if policy == PolicyKind::Artm {
                 let a = artm_activity(cfg.desired_food, food);

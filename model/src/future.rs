@@ -9,34 +9,38 @@
 //! departure), and reading the sum when its tick comes. Exact for the
 //! delay itself: no numerical diffusion, whatever the kernel's shape.
 
-/// Accumulated future values of one quantity, one per tick.
+/// Accumulated future values of `N` quantities, one row per tick. The
+/// quantities share one pass over the kernel, which is most of the model's
+/// running time.
 #[derive(Clone, Debug)]
-pub struct Future {
-    values: Vec<f64>,
+pub struct Future<const N: usize> {
+    values: Vec<[f64; N]>,
 }
 
-impl Future {
+impl<const N: usize> Future<N> {
     /// Room for ticks `0..horizon`; contributions past it are dropped.
     pub fn new(horizon: usize) -> Self {
         Self {
-            values: vec![0.0; horizon],
+            values: vec![[0.0; N]; horizon],
         }
     }
 
     /// Adds `weight * kernel[a]` at tick `at + a` for every age `a`.
-    pub fn push(&mut self, at: usize, weight: f64, kernel: &[f64]) {
+    pub fn push(&mut self, at: usize, weight: f64, kernel: &[[f64; N]]) {
         let end = (at + kernel.len()).min(self.values.len());
         if at >= end {
             return;
         }
         for (v, k) in self.values[at..end].iter_mut().zip(kernel) {
-            *v += weight * k;
+            for q in 0..N {
+                v[q] += weight * k[q];
+            }
         }
     }
 
-    /// The value at tick `k` (0 beyond the horizon).
-    pub fn at(&self, k: usize) -> f64 {
-        self.values.get(k).copied().unwrap_or(0.0)
+    /// The values at tick `k` (0 beyond the horizon).
+    pub fn at(&self, k: usize) -> [f64; N] {
+        self.values.get(k).copied().unwrap_or([0.0; N])
     }
 }
 
@@ -51,20 +55,20 @@ mod tests {
     /// W_k = W_inf + (N - W_inf) r^k with r = (1-p)(1-q), W_inf = q N / (1 - r).
     fn two_state(p: f64, q: f64, n: f64, steps: usize) -> Vec<f64> {
         let len = 4000;
-        let kernel: Vec<f64> = (0..len)
+        let kernel: Vec<[f64; 1]> = (0..len)
             .map(|a| {
                 if a == 0 {
-                    0.0
+                    [0.0]
                 } else {
-                    q * (1.0 - q).powi(a as i32 - 1)
+                    [q * (1.0 - q).powi(a as i32 - 1)]
                 }
             })
             .collect();
-        let mut back = Future::new(steps + len + 1);
+        let mut back = Future::<1>::new(steps + len + 1);
         let mut pool = n;
         let mut out = Vec::with_capacity(steps + 1);
         for k in 0..=steps {
-            pool += back.at(k);
+            pool += back.at(k)[0];
             out.push(pool);
             let leave = pool * p;
             pool -= leave;
@@ -105,12 +109,13 @@ mod tests {
 
     #[test]
     fn a_fixed_delay_is_carried_exactly() {
-        let mut f = Future::new(10);
-        f.push(2, 3.0, &[0.0, 0.0, 0.0, 1.0]);
-        assert_eq!(f.at(5), 3.0);
-        assert_eq!((0..10).map(|k| f.at(k)).sum::<f64>(), 3.0);
+        let mut f = Future::<2>::new(10);
+        f.push(2, 3.0, &[[0.0, 1.0], [0.0, 0.0], [0.0, 0.0], [1.0, 0.0]]);
+        assert_eq!(f.at(5), [3.0, 0.0]);
+        assert_eq!(f.at(2), [0.0, 3.0]);
+        assert_eq!((0..10).map(|k| f.at(k)[0]).sum::<f64>(), 3.0);
         // Past the horizon: dropped, not a panic.
-        f.push(8, 1.0, &[0.0, 0.0, 0.0, 1.0]);
-        assert_eq!(f.at(11), 0.0);
+        f.push(8, 1.0, &[[0.0; 2], [0.0; 2], [0.0; 2], [1.0; 2]]);
+        assert_eq!(f.at(11), [0.0, 0.0]);
     }
 }

@@ -56,6 +56,47 @@ impl TickPmf {
         Self { p }
     }
 
+    /// The law of the sum of two independent delays.
+    pub fn plus(&self, other: &TickPmf) -> Self {
+        let mut p = vec![0.0; self.p.len() + other.p.len() - 1];
+        for (i, a) in self.p.iter().enumerate().filter(|(_, a)| **a != 0.0) {
+            for (j, b) in other.p.iter().enumerate() {
+                p[i + j] += a * b;
+            }
+        }
+        Self { p }
+    }
+
+    /// This delay plus K more delays of law `again`, K geometric with
+    /// P(K = k) = (1 - c) c^k: a leg retried with chance `c` each time.
+    /// The retries' law G solves the renewal equation
+    /// G = (1 - c) delta_0 + c (again * G), computed tick by tick until
+    /// all but 1e-9 of its mass is placed.
+    pub fn retried(&self, again: &TickPmf, c: f64) -> Self {
+        if c <= 0.0 {
+            return self.clone();
+        }
+        let c = c.min(1.0 - 1e-9);
+        let a0 = again.p.first().copied().unwrap_or(0.0);
+        let mut g: Vec<f64> = Vec::new();
+        let mut placed = 0.0;
+        while placed < 1.0 - 1e-9 && g.len() < 1 << 20 {
+            let t = g.len();
+            let mut x = if t == 0 { 1.0 - c } else { 0.0 };
+            for (j, aj) in again.p.iter().enumerate().skip(1).take(t) {
+                x += c * aj * g[t - j];
+            }
+            // A zero-length retry lands in the same tick: solve for it.
+            x /= 1.0 - c * a0;
+            placed += x;
+            g.push(x);
+        }
+        let mut out = self.plus(&TickPmf { p: g });
+        let mass: f64 = out.p.iter().sum();
+        out.p.iter_mut().for_each(|x| *x /= mass);
+        out
+    }
+
     /// Mean delay in ticks.
     pub fn mean(&self) -> f64 {
         self.p.iter().enumerate().map(|(k, p)| k as f64 * p).sum()
@@ -68,7 +109,7 @@ impl TickPmf {
 }
 
 /// Grid points per side of the square quadrature grids; headings per circle.
-const GRID: usize = 240;
+const GRID: usize = 200;
 const HEADINGS: usize = 720;
 
 /// The nest in coordinates centred on it.
@@ -123,8 +164,12 @@ fn headings() -> impl Iterator<Item = [f64; 2]> {
 /// The travel laws of one configuration.
 #[derive(Clone, Debug)]
 pub struct TravelLaws {
-    /// Leaving the nest, from the rim where robots stop on arrival.
+    /// Leaving the nest, from the rim where robots stop on arrival, with
+    /// nobody in the way.
     pub exit_rim: TickPmf,
+    /// A crossing of the nest from the rim on a uniform inward heading:
+    /// what a robot sent back from the rim drives again.
+    pub crossing: TickPmf,
     /// Leaving the nest, from the start lattice (the first trip of each robot).
     pub exit_start: TickPmf,
     /// From an item (uniform over where items are placed) to the nest rim.
@@ -138,52 +183,8 @@ pub struct TravelLaws {
     pub exit_path_start: f64,
     /// Area where robot centres can be, (L - 2r)^2 (m^2).
     pub robot_area: f64,
-    /// Mean extra path (m) inside the nest that one avoidance adds to a
-    /// robot leaving from the rim (see [`turn_extra_path`]).
-    pub exit_turn_extra: f64,
     /// Radius beyond which a leaving robot can see items (m).
     pub seeing_radius: f64,
-}
-
-/// Mean extra path inside the disc of radius `r` that one avoidance adds
-/// to a robot leaving from the rim (at radius `rim`) on a uniform heading.
-/// The avoidance happens at a uniform point of its path inside the disc,
-/// with a uniform impact parameter against an obstacle straight ahead;
-/// the robot then takes a uniform heading among those pointing away from
-/// the obstacle (docs/model.md §4), and drives the rest of the way out.
-pub fn turn_extra_path(rim: f64, r: f64, reach: f64) -> f64 {
-    const STEPS: usize = 48;
-    let (mut sum, mut weight) = (0.0, 0.0);
-    for h in 0..HEADINGS / 4 {
-        let a = (h as f64 + 0.5) * std::f64::consts::TAU / (HEADINGS / 4) as f64;
-        let u = [a.cos(), a.sin()];
-        let start = [rim, 0.0];
-        let chord = Nest::path_inside(start, u, r);
-        if chord <= 0.0 {
-            continue;
-        }
-        for i in 0..STEPS {
-            // Where the avoidance happens, and how much path was left.
-            let s = (i as f64 + 0.5) / STEPS as f64 * chord;
-            let p = [start[0] + s * u[0], start[1] + s * u[1]];
-            let left = Nest::path_inside(p, u, r);
-            for j in 0..STEPS {
-                let b = -1.0 + 2.0 * (j as f64 + 0.5) / STEPS as f64;
-                // Normal from the obstacle to the robot: opposite the heading,
-                // turned by the impact angle.
-                let n_angle = a + std::f64::consts::PI + (b * reach / reach).asin();
-                for k in 0..STEPS {
-                    let t = n_angle - std::f64::consts::FRAC_PI_2
-                        + (k as f64 + 0.5) / STEPS as f64 * std::f64::consts::PI;
-                    let extra = Nest::path_inside(p, [t.cos(), t.sin()], r) - left;
-                    // Weighted by the path length: longer crossings meet more.
-                    sum += chord * extra;
-                    weight += chord;
-                }
-            }
-        }
-    }
-    sum / weight
 }
 
 impl TravelLaws {
@@ -231,13 +232,16 @@ impl TravelLaws {
         let mean = |xs: &[f64]| xs.iter().sum::<f64>() / xs.len() as f64;
         TravelLaws {
             exit_rim: TickPmf::from_durations(rim_paths.iter().map(|d| d / v), dt),
+            crossing: TickPmf::from_durations(
+                rim_paths.iter().filter(|d| **d > 0.0).map(|d| d / v),
+                dt,
+            ),
             exit_start: TickPmf::from_durations(start_paths.iter().map(|d| d / v), dt),
             delivery: TickPmf::from_durations(item_paths.map(|d| d / v), dt),
             homing: TickPmf::from_durations(homing_paths.map(|d| d / v), dt),
             exit_path_rim: mean(&rim_paths),
             exit_path_start: mean(&start_paths),
             robot_area: (hi - lo) * (hi - lo),
-            exit_turn_extra: turn_extra_path(cfg.nest_radius, seeing, cfg.sensing_reach()),
             seeing_radius: seeing,
         }
     }
@@ -307,6 +311,26 @@ mod tests {
             "{} vs {direct}",
             laws.homing.mean()
         );
+    }
+
+    #[test]
+    fn retries_add_a_geometric_number_of_legs() {
+        let first = TickPmf::fixed(2);
+        let again = TickPmf {
+            p: vec![0.0, 0.5, 0.5],
+        };
+        let c = 0.3;
+        let r = first.retried(&again, c);
+        // E = 2 + (c / (1 - c)) * 1.5, up to the series cut (1e-9 of the
+        // mass, whose tail moves the mean by ~1e-8).
+        let expected = 2.0 + c / (1.0 - c) * 1.5;
+        assert!(
+            (r.mean() - expected).abs() < 1e-6,
+            "{} vs {expected}",
+            r.mean()
+        );
+        assert!((r.p.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+        assert!((r.p[2] - (1.0 - c)).abs() < 1e-8);
     }
 
     #[test]

@@ -20,9 +20,9 @@ use crate::geometry::TravelLaws;
 use kernel::Config;
 
 /// Grid points per side of the quadrature over the item region.
-const GRID: usize = 200;
+const GRID: usize = 120;
 /// Headings of the outward leg.
-const HEADINGS: usize = 360;
+const HEADINGS: usize = 180;
 
 /// The sighting rate per roaming searcher (1/s): the mean item density.
 pub fn uniform_rate(cfg: &Config, laws: &TravelLaws) -> f64 {

@@ -15,6 +15,7 @@
 //! - [`classes`]: exponent and threshold classes; ARTM's transfer matrix.
 //! - [`future`]: the distributed-delay integrator.
 //! - [`noise`]: expectations over Gaussian noise.
+//! - [`steady`]: the steady state from energy balance (for the self-consistent rates).
 //! - [`solver`]: the tick-by-tick equations.
 //! - [`finite`]: the same rates for a finite swarm, sampled.
 //! - [`validation`]: the model beside a simulated ensemble.
@@ -27,6 +28,7 @@ pub mod geometry;
 pub mod harvest;
 pub mod noise;
 pub mod solver;
+pub mod steady;
 pub mod trip;
 pub mod validation;
 

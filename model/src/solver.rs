@@ -16,6 +16,7 @@ use crate::encounter::Encounters;
 use crate::future::Future;
 use crate::geometry::TravelLaws;
 use crate::harvest::{self, Traffic};
+use crate::steady::{reference_trip, Steady};
 use crate::trip::{Start, TripKernels, TripLegs};
 use kernel::allocation::{artm_activity, p_sigmoid, p_threshold, rtsm_theta_real, stimulus};
 use kernel::world::State;
@@ -51,18 +52,19 @@ impl Default for Options {
 
 /// The quantities that depend on the traffic the solution predicts, and
 /// so are solved for self-consistently.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct Feedback {
     /// The traffic that shapes the items' layout (`harvest`).
     pub traffic: Traffic,
-    /// Mean extra time of an arrival at the rim (s).
-    pub arrival_delay: f64,
+    /// Robots standing at the rim (Wait and Deposit): the crowd that
+    /// delays arrivals and sends leaving robots back.
+    pub standing: f64,
 }
 
 /// Fixed-point iterations for the self-consistent sighting rate, and the
 /// relative change at which they stop.
-const MAX_ITERATIONS: usize = 20;
-const TOLERANCE: f64 = 1e-4;
+const MAX_ITERATIONS: usize = 50;
+const TOLERANCE: f64 = 1e-3;
 
 /// The derived rates, for the record (docs/model.md §12 derives each).
 #[derive(Clone, Debug, serde::Serialize)]
@@ -116,6 +118,39 @@ pub struct Solution {
     pub outward_s: f64,
     /// The self-consistent sighting rate and rim delay this solution used.
     pub feedback: Feedback,
+    /// The steady state they are consistent with (`steady`).
+    pub steady: Steady,
+}
+
+/// The quantities the equations read back from the departures so far,
+/// as channels of one [`Future`].
+const CHANNELS: usize = 6;
+const TO_WAIT: usize = 0;
+const CREDIT: usize = 1;
+const ENTRIES: usize = 2;
+const SEARCHING: usize = 3;
+const DEPOSITING: usize = 4;
+/// Search, Capture, Delivery, Return: the robots that move and avoid.
+const MOBILE: usize = 5;
+
+/// A trip's kernels as [`Future`] channels.
+fn packed(k: &TripKernels) -> Vec<[f64; CHANNELS]> {
+    (0..k.len())
+        .map(|a| {
+            let mut row = [0.0; CHANNELS];
+            row[TO_WAIT] = k.to_wait[a];
+            row[CREDIT] = k.credit[a];
+            row[ENTRIES] = k.nest_entry[a];
+            row[SEARCHING] = k.occupancy[State::Search.index()][a];
+            row[DEPOSITING] = k.occupancy[State::Deposit.index()][a];
+            row[MOBILE] = State::ALL
+                .iter()
+                .filter(|s| s.is_mobile())
+                .map(|s| k.occupancy[s.index()][a])
+                .sum();
+            row
+        })
+        .collect()
 }
 
 /// Departures of one tick, by where they leave from.
@@ -170,36 +205,31 @@ impl WaitPool {
 pub fn solve(cfg: &Config, policy: PolicyKind, opts: Options) -> Solution {
     let laws = TravelLaws::new(cfg);
     let enc = Encounters::new(cfg, &laws);
-    let uniform = harvest::uniform_rate(cfg, &laws);
-    let mut fb = Feedback {
-        traffic: Traffic::default(),
-        arrival_delay: 0.0,
-    };
-    let mut iterations = 1;
-    loop {
-        let mut sol = integrate(cfg, policy, opts, &laws, fb);
-        sol.rates.find_rate_uniform = uniform;
-        sol.rates.iterations = iterations;
+    let dt = cfg.control_period;
+    let mut fb = Feedback::default();
+    let mut iterations = 0;
+    let mut steady = Steady::default();
+    while iterations < MAX_ITERATIONS {
+        iterations += 1;
+        let legs = TripLegs::new(cfg, &laws, fb);
+        steady = Steady::new(cfg, &enc, &reference_trip(&legs));
         let mut next = fb;
         if opts.depletion {
-            let outward = sol.departure_rate * (sol.rates.exit_rim_s + sol.outward_s);
+            let outward = steady.departures * (legs.exit_rim.mean() * dt + legs.search.outward_s);
+            // (the exit includes the crossings back from a crowded rim)
             next.traffic = Traffic {
-                departures: sol.departure_rate,
-                roaming: (sol.mean_searching - outward).max(0.0),
+                departures: steady.departures,
+                roaming: (steady.searching - outward).max(0.0),
             };
         }
         if opts.congestion {
-            next.arrival_delay = enc.per_arrival(sol.mean_standing) * cfg.side_step_time;
+            next.standing = steady.standing;
         }
-        let scale = sol.mean_searching.max(1e-9);
         let change = ((next.traffic.departures - fb.traffic.departures)
-            / sol.departure_rate.max(1e-9))
+            / steady.departures.max(1e-9))
         .abs()
-        .max((next.traffic.roaming - fb.traffic.roaming).abs() / scale)
-        .max((next.arrival_delay - fb.arrival_delay).abs() / cfg.side_step_time.max(1e-9));
-        if change <= TOLERANCE || iterations >= MAX_ITERATIONS {
-            return sol;
-        }
+        .max((next.traffic.roaming - fb.traffic.roaming).abs() / steady.searching.max(1e-9))
+        .max((next.standing - fb.standing).abs() / cfg.n_robots as f64);
         // Damped: traffic responds strongly to both, and the plain map can cycle.
         let mix = |a: f64, b: f64| 0.5 * (a + b);
         fb = Feedback {
@@ -207,10 +237,16 @@ pub fn solve(cfg: &Config, policy: PolicyKind, opts: Options) -> Solution {
                 departures: mix(fb.traffic.departures, next.traffic.departures),
                 roaming: mix(fb.traffic.roaming, next.traffic.roaming),
             },
-            arrival_delay: mix(fb.arrival_delay, next.arrival_delay),
+            standing: mix(fb.standing, next.standing),
         };
-        iterations += 1;
+        if change <= TOLERANCE {
+            break;
+        }
     }
+    let mut sol = integrate(cfg, policy, opts, &laws, fb);
+    sol.rates.iterations = iterations;
+    sol.steady = steady;
+    sol
 }
 
 /// One pass of the equations with a given sighting rate (1/s).
@@ -254,12 +290,7 @@ fn integrate(
 
     // What departures so far imply for every later tick.
     let horizon = steps + from_rim.len().max(from_start.len()) + 1;
-    let mut to_wait = Future::new(horizon);
-    let mut credit = Future::new(horizon);
-    let mut entries = Future::new(horizon);
-    let mut mobile = Future::new(horizon);
-    let mut searching = Future::new(horizon);
-    let mut depositing = Future::new(horizon);
+    let mut future = Future::<CHANNELS>::new(horizon);
     let outputs = steps / stride;
     let mut trip_occupancy: [Vec<f64>; 6] = Default::default();
     trip_occupancy
@@ -279,15 +310,16 @@ fn integrate(
         mean_standing: 0.0,
         outward_s: legs.search.outward_s,
         feedback: fb,
+        steady: Steady::default(),
         v_f_mean_curve: 0.0,
         rates: Rates {
             find_rate_uniform: harvest::uniform_rate(cfg, laws),
             find_rate: legs.search.mean_rate(60.0, dt),
-            arrival_delay_s: fb.arrival_delay,
+            arrival_delay_s: enc.per_arrival(fb.standing) * cfg.side_step_time,
             iterations: 1,
             trip_success: from_rim.success(),
             mean_trip_s: from_rim.mean_length() * dt,
-            exit_rim_s: laws.exit_rim.mean() * dt,
+            exit_rim_s: legs.exit_rim.mean() * dt,
             exit_start_s: laws.exit_start.mean() * dt,
             delivery_s: legs.delivery.mean() * dt,
             homing_s: legs.homing.mean() * dt,
@@ -295,19 +327,7 @@ fn integrate(
         },
     };
 
-    // Robots that move and avoid: Search, Capture, Delivery, Return.
-    let mobile_kernel = |k: &TripKernels| -> Vec<f64> {
-        (0..k.len())
-            .map(|a| {
-                State::ALL
-                    .iter()
-                    .filter(|s| s.is_mobile())
-                    .map(|s| k.occupancy[s.index()][a])
-                    .sum()
-            })
-            .collect()
-    };
-    let (mobile_rim, mobile_start) = (mobile_kernel(&from_rim), mobile_kernel(&from_start));
+    let (mobile_rim, mobile_start) = (packed(&from_rim), packed(&from_start));
     let mut food = cfg.initial_food;
     let mut n_wait = n_total;
     let mut last = Departures::default();
@@ -320,19 +340,20 @@ fn integrate(
 
     for k in 1..=steps {
         // (t_{k-1}, t_k]: costs, avoidances, arrivals, credits.
-        let standing = n_wait + depositing.at(k - 1);
-        let arriving = entries.at(k);
-        let avoid = dt * enc.rate(mobile.at(k - 1), searching.at(k - 1), standing)
+        let (before, now_) = (future.at(k - 1), future.at(k));
+        let standing = n_wait + before[DEPOSITING];
+        let arriving = now_[ENTRIES];
+        let avoid = dt * enc.rate(before[MOBILE], before[SEARCHING], standing)
             + enc.at_nest(last.rim, last.start, arriving, standing);
         let active = n_total - n_wait;
         food -= (cfg.robot_cost_per_step * active + cfg.swarm_cost_per_step) / cfg.food_energy;
         food -= avoid * cfg.avoidance_cost / cfg.food_energy;
-        food += credit.at(k);
-        credited += credit.at(k);
+        food += now_[CREDIT];
+        credited += now_[CREDIT];
         avoidances += avoid;
         // Arriving robots report what the robots out there carry, pro rata.
         unreported += avoid;
-        let out = mobile.at(k - 1).max(arriving);
+        let out = before[MOBILE].max(arriving);
         if out > 0.0 {
             let reported = unreported * (arriving / out);
             m_window += reported;
@@ -340,7 +361,7 @@ fn integrate(
         }
 
         // Robots back in Wait, in the class mix of those away.
-        let back = to_wait.at(k);
+        let back = now_[TO_WAIT];
         let away: f64 = pool.away.iter().sum();
         let slot = if t1 > 0 { k % t1 } else { 0 };
         for c in 0..classes.len() {
@@ -362,7 +383,7 @@ fn integrate(
 
         // Decisions at t_k (the robots still on the lattice have waited
         // since t = 0, so they draw from the first tick after T1).
-        recent += credit.at(k) - credit.at(k.saturating_sub(trip_ticks));
+        recent += now_[CREDIT] - future.at(k.saturating_sub(trip_ticks))[CREDIT];
         let spread = recent.max(0.0).sqrt();
         let s = stimulus(cfg.desired_food, food);
         let stimuli: Vec<(f64, f64)> = if opts.food_spread {
@@ -415,12 +436,7 @@ fn integrate(
             if w == 0.0 {
                 continue;
             }
-            to_wait.push(k, w, &kernels.to_wait);
-            credit.push(k, w, &kernels.credit);
-            entries.push(k, w, &kernels.nest_entry);
-            searching.push(k, w, &kernels.occupancy[State::Search.index()]);
-            depositing.push(k, w, &kernels.occupancy[State::Deposit.index()]);
-            mobile.push(k, w, moving);
+            future.push(k, w, moving);
             for s in State::ALL.into_iter().filter(|s| *s != State::Wait) {
                 let occ = &kernels.occupancy[s.index()];
                 let first = (stride - k % stride) % stride;
@@ -435,7 +451,7 @@ fn integrate(
         last = now;
 
         // The T3 window closes after the decisions of its instant.
-        if cfg.t3_steps > 0 && k as u64 % cfg.t3_steps == 0 {
+        if cfg.t3_steps > 0 && (k as u64).is_multiple_of(cfg.t3_steps) {
             m_window = 0.0;
             if policy == PolicyKind::Artm {
                 let a = artm_activity(cfg.desired_food, food);
@@ -450,8 +466,9 @@ fn integrate(
         deviation += mean_abs_normal(cfg.desired_food - food, spread);
         deviation_mean_curve += (cfg.desired_food - food).abs();
         departed += now.rim + now.start;
-        searched += searching.at(k);
-        stood += n_wait + depositing.at(k);
+        let after = future.at(k);
+        searched += after[SEARCHING];
+        stood += n_wait + after[DEPOSITING];
         if k % stride == 0 {
             sol.times.push(cfg.tick_time(k as u64));
             sol.food.push(food);

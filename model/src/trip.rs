@@ -8,6 +8,7 @@
 //! law), deposit (`deposit_time`), back in Wait; or, at T2, return empty
 //! (`homing` law) to Wait.
 
+use crate::encounter::Encounters;
 use crate::geometry::{TickPmf, TravelLaws};
 use crate::harvest::SearchHazard;
 use crate::solver::Feedback;
@@ -31,6 +32,19 @@ pub struct TripLegs {
     pub homing: TickPmf,
 }
 
+/// Leaving from the rim: robots heading outwards are out at once (their
+/// heading was chosen clear of their neighbours); robots heading inwards
+/// cross the nest and meet the standing crowd on the far rim, which sends
+/// each attempt back across with chance `reflect`
+/// (`encounter::rim_reflection`).
+fn rim_exit(laws: &TravelLaws, reflect: f64) -> TickPmf {
+    let out_at_once = laws.exit_rim.p[0];
+    let across = laws.crossing.retried(&laws.crossing, reflect);
+    let mut p: Vec<f64> = across.p.iter().map(|x| x * (1.0 - out_at_once)).collect();
+    p[0] += out_at_once;
+    TickPmf { p }
+}
+
 /// Where a trip starts.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Start {
@@ -39,21 +53,24 @@ pub enum Start {
 }
 
 impl TripLegs {
-    /// The legs of `cfg`, with the self-consistent sighting rate and rim
-    /// delay of `fb`. Every duration is rounded to whole ticks.
+    /// The legs of `cfg`, with the self-consistent item layout and crowd at
+    /// the rim of `fb`. Every duration is rounded to whole ticks.
     pub fn new(cfg: &Config, laws: &TravelLaws, fb: Feedback) -> Self {
         let dt = cfg.control_period;
         let touch = cfg.robot_radius + cfg.food_radius;
         let ticks = |seconds: f64| (seconds / dt).round().max(0.0) as usize;
+        let enc = Encounters::new(cfg, laws);
+        // Each blocked attempt at the rim is a side-step of `side_step_time`.
+        let arrival_delay = enc.per_arrival(fb.standing) * cfg.side_step_time;
         Self {
-            exit_rim: laws.exit_rim.clone(),
+            exit_rim: rim_exit(laws, enc.rim_reflection(fb.standing)),
             exit_start: laws.exit_start.clone(),
             search: SearchHazard::new(cfg, laws, fb.traffic),
             timeout: cfg.t2_steps as usize,
             capture: ticks((cfg.camera_range - touch).max(0.0) / cfg.robot_speed),
-            delivery: laws.delivery.delayed(fb.arrival_delay, dt),
+            delivery: laws.delivery.delayed(arrival_delay, dt),
             deposit: ticks(cfg.deposit_time),
-            homing: laws.homing.delayed(fb.arrival_delay, dt),
+            homing: laws.homing.delayed(arrival_delay, dt),
         }
     }
 
@@ -97,13 +114,18 @@ impl TripKernels {
 
         // Still searching at age a: exited at e and no sighting in (e, a].
         let mut searching = vec![0.0; len];
+        let mut left = 0.0;
         for (a, s) in searching.iter_mut().enumerate().take(k2 + 1) {
-            *s = exit
+            // Out by age a and not yet sighting, or still on the way out.
+            left += exit.p.get(a).copied().unwrap_or(0.0);
+            let out_by: f64 = exit
                 .p
                 .iter()
+                .take(a + 1)
                 .enumerate()
-                .map(|(e, pe)| pe * out[a.saturating_sub(e)])
+                .map(|(e, pe)| pe * out[a - e])
                 .sum();
+            *s = out_by + (1.0 - left).max(0.0);
         }
         // Sightings at age a in 1..=T2, and the empty-handed rest at T2.
         let mut found = vec![0.0; len];

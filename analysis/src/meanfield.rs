@@ -1,0 +1,120 @@
+//! `analysis meanfield`: the mean-field model beside a simulated ensemble.
+//!
+//! Solves the model's rate equations (`model::solve`), samples the same
+//! rates for a finite swarm (`model::finite`), runs the kernel `runs` times,
+//! and prints the errors of both against the ensemble, with the issue's
+//! thresholds beside them; `--json` writes the curves (docs/output.md).
+
+use crate::cli::CliError;
+use kernel::{Config, PolicyKind};
+use model::validation::{compare, Comparison};
+use model::Options;
+use std::time::Instant;
+
+/// The thresholds the statistical suite holds the model to (issue 5).
+pub const OCCUPANCY_THRESHOLD: f64 = 0.10;
+pub const FOOD_THRESHOLD: f64 = 0.15;
+
+/// How many solves the reported solve time is the median of.
+const SOLVES: usize = 7;
+
+/// Median wall time of one solve, in milliseconds.
+pub fn solve_ms(cfg: &Config, policy: PolicyKind, opts: Options) -> f64 {
+    let mut times: Vec<f64> = (0..SOLVES)
+        .map(|_| {
+            let t = Instant::now();
+            std::hint::black_box(model::solve(cfg, policy, opts));
+            t.elapsed().as_secs_f64() * 1e3
+        })
+        .collect();
+    times.sort_by(f64::total_cmp);
+    times[SOLVES / 2]
+}
+
+/// Runs the comparison on the current rayon pool.
+pub fn run(
+    cfg: &Config,
+    policy: PolicyKind,
+    runs: usize,
+    first_seed: u64,
+    opts: Options,
+) -> Result<(Comparison, f64), CliError> {
+    let ms = solve_ms(cfg, policy, opts);
+    let (comparison, _) = compare(cfg, policy, runs, first_seed, opts)
+        .map_err(|e| CliError::Failed(e.to_string()))?;
+    Ok((comparison, ms))
+}
+
+/// The human-readable summary.
+pub fn table(label: &str, c: &Comparison, solve_ms: f64) -> String {
+    let mut out = String::new();
+    let verdict = |x: f64, limit: f64| if x <= limit { "ok" } else { "ABOVE" };
+    out += &format!(
+        "{label} {}: model solved in {solve_ms:.1} ms (median of {SOLVES}); {} simulated runs, seeds {}..{}\n",
+        c.policy,
+        c.runs,
+        c.first_seed,
+        c.first_seed + c.runs as u64 - 1
+    );
+    out += &format!(
+        "{:<16}{:>14}{:>14}{:>12}\n",
+        "state", "mean-field", "finite N", "threshold"
+    );
+    for s in &c.states {
+        let (m, f) = (c.errors[s], c.errors_finite[s]);
+        out += &format!(
+            "{:<16}{:>10.3} {:<5}{:>8.3} {:<5}{:>8.2} N_T\n",
+            s,
+            m,
+            verdict(m, OCCUPANCY_THRESHOLD),
+            f,
+            verdict(f, OCCUPANCY_THRESHOLD),
+            OCCUPANCY_THRESHOLD
+        );
+    }
+    let (m, f) = (c.errors["F"], c.errors_finite["F"]);
+    out += &format!(
+        "{:<16}{:>9.1} % {:<5}{:>7.1} % {:<5}{:>9.0} %\n",
+        "F after 120 s",
+        100.0 * m,
+        verdict(m, FOOD_THRESHOLD),
+        100.0 * f,
+        verdict(f, FOOD_THRESHOLD),
+        100.0 * FOOD_THRESHOLD
+    );
+    let ci = |e: &model::validation::Estimate| {
+        format!("{:.3} [99 % CI {:.3}, {:.3}]", e.mean, e.ci99[0], e.ci99[1])
+    };
+    out += &format!(
+        "V_f   model {:.3}, finite N {:.3}, simulated {}\n",
+        c.V_f_model,
+        c.V_f_finite.mean,
+        ci(&c.V_f_sim)
+    );
+    out += &format!(
+        "m_v   model {:.2}, finite N {:.2}, simulated {}\n",
+        c.m_v_final_model,
+        c.m_v_final_finite.mean,
+        ci(&c.m_v_final_sim)
+    );
+    out += &format!(
+        "E_e   model {:.4}, simulated {}\n",
+        c.E_e_model,
+        ci(&c.E_e_sim)
+    );
+    let r = &c.rates;
+    out += &format!(
+        "rates: sighting {:.4}/s roaming ({:.4}/s over the first minute out), trip success {:.3}, mean trip {:.1} s, \
+         exit {:.1} s, delivery {:.1} s, homing {:.1} s (rim delay {:.2} s), {} fixed-point iterations\n",
+        r.find_rate_uniform,
+        r.find_rate,
+        r.trip_success,
+        r.mean_trip_s,
+        r.exit_rim_s,
+        r.delivery_s,
+        r.homing_s,
+        r.arrival_delay_s,
+        r.iterations
+    );
+    out
+}
