@@ -594,6 +594,7 @@ struct Study {
     report: Option<Report>,
     wall: f64,
     threads: usize,
+    integrator: kernel::Integrator,
 }
 
 /// Validates the study arguments, runs the (sharded) plan, builds the report.
@@ -624,6 +625,7 @@ fn run_study(scenarios: Vec<Scenario>, args: &StudyArgs, series: bool) -> Result
         }
     }
     let threads = set_threads(args.threads)?;
+    let integrator = args.integrator.resolve()?;
     let seeding = match args.first_seed {
         Some(f) => Seeding::Consecutive(f),
         None => Seeding::Derived(args.seed),
@@ -637,7 +639,7 @@ fn run_study(scenarios: Vec<Scenario>, args: &StudyArgs, series: bool) -> Result
     let mut jobs = plan.jobs(args.shard);
     let journal = match &args.journal {
         Some(path) => Some(
-            crate::journal::Journal::open(path, &manifest(&plan, threads))
+            crate::journal::Journal::open(path, &manifest(&plan, threads, integrator))
                 .map_err(CliError::Input)?,
         ),
         None => None,
@@ -683,7 +685,7 @@ fn run_study(scenarios: Vec<Scenario>, args: &StudyArgs, series: bool) -> Result
     let opts = RunOptions {
         series: series || args.csv.is_some(),
         check_invariants: args.check_invariants,
-        integrator: args.integrator.resolve()?,
+        integrator,
         ..RunOptions::default()
     };
     let on_done = |r: &RunRecord| {
@@ -696,7 +698,7 @@ fn run_study(scenarios: Vec<Scenario>, args: &StudyArgs, series: bool) -> Result
     let report = match args.shard {
         Some(_) => None,
         None => {
-            let m = manifest(&plan, threads);
+            let m = manifest(&plan, threads, integrator);
             let records: Vec<RunRecord> = runs.iter().map(|(r, _)| r.clone()).collect();
             let ordered = crate::report::order_runs(&m, records).map_err(CliError::Failed)?;
             Some(crate::report::build(m, ordered, args.bootstrap))
@@ -708,10 +710,19 @@ fn run_study(scenarios: Vec<Scenario>, args: &StudyArgs, series: bool) -> Result
         report,
         wall,
         threads,
+        integrator,
     })
 }
 
-fn manifest(plan: &Plan, threads: usize) -> Manifest {
+/// How a study's runs were advanced, as its manifest records it.
+fn integrator_label(integrator: kernel::Integrator) -> String {
+    match integrator {
+        kernel::Integrator::Event => "event".into(),
+        kernel::Integrator::Stepped { dt } => format!("stepped dt={dt}"),
+    }
+}
+
+fn manifest(plan: &Plan, threads: usize, integrator: kernel::Integrator) -> Manifest {
     Manifest::new(
         plan.scenarios
             .iter()
@@ -726,6 +737,7 @@ fn manifest(plan: &Plan, threads: usize) -> Manifest {
         plan.seeding,
         plan.runs,
         threads,
+        integrator_label(integrator),
     )
 }
 
@@ -745,7 +757,7 @@ fn cmd_study(scenarios: Vec<Scenario>, args: &StudyArgs, paper: bool) -> Result<
         let mut text = serde_json::to_string(&ShardLine::Shard {
             index,
             count,
-            manifest: manifest(&study.plan, study.threads),
+            manifest: manifest(&study.plan, study.threads, study.integrator),
         })
         .expect("serialises");
         text.push('\n');
@@ -1030,7 +1042,7 @@ fn cmd_merge(
                     Some(first) if first.same_study(&m) => {}
                     Some(_) => {
                         return Err(CliError::Input(format!(
-                        "{}: shard of a different study (configs, policies, seeds or runs differ)",
+                        "{}: shard of a different study (configs, policies, seeds, runs or integrator differ)",
                         path.display()
                     )))
                     }

@@ -45,6 +45,14 @@ pub struct Manifest {
     pub base_seed: u64,
     pub runs: u64,
     pub threads: usize,
+    /// "event", or "stepped dt=..." for the fixed-step reference. Reports
+    /// written before it existed are event-driven.
+    #[serde(default = "event_integrator")]
+    pub integrator: String,
+}
+
+fn event_integrator() -> String {
+    "event".into()
 }
 
 impl Manifest {
@@ -54,6 +62,7 @@ impl Manifest {
         seeding: Seeding,
         runs: u64,
         threads: usize,
+        integrator: String,
     ) -> Self {
         let (mode, base) = match seeding {
             Seeding::Derived(b) => ("derived", b),
@@ -70,6 +79,7 @@ impl Manifest {
             base_seed: base,
             runs,
             threads,
+            integrator,
         }
     }
 
@@ -81,6 +91,7 @@ impl Manifest {
             && self.seeding == other.seeding
             && self.base_seed == other.base_seed
             && self.runs == other.runs
+            && self.integrator == other.integrator
     }
 }
 

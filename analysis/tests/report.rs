@@ -158,6 +158,12 @@ fn bad_study_input_exits_2() {
     run(&["0/2"], &s1, "paper-L4.json");
     run(&["1/2", "--seed", "7"], &s2, "paper-L4.json");
     run(&["1/2"], &s3, "paper-L3.json");
+    let s4 = scratch("bad-s4.jsonl");
+    run(
+        &["1/2", "--integrator", "stepped", "--dt", "0.1"],
+        &s4,
+        "paper-L4.json",
+    );
     let merged = scratch("bad-merge.json");
     let m = merged.to_str().unwrap();
     rejects(
@@ -176,6 +182,18 @@ fn bad_study_input_exits_2() {
             "merge",
             s1.to_str().unwrap(),
             s3.to_str().unwrap(),
+            "--json",
+            m,
+        ],
+        "different study",
+        Some(&merged),
+    );
+    // An event-driven shard and a stepped one are different studies.
+    rejects(
+        &[
+            "merge",
+            s1.to_str().unwrap(),
+            s4.to_str().unwrap(),
             "--json",
             m,
         ],
