@@ -99,15 +99,47 @@ pub struct FiniteRun {
     pub m_v_final: f64,
 }
 
-/// Runs the finite model once with `seed`, using the rates `fb` (the
-/// deterministic solution's self-consistent ones, so both share them).
-pub fn run(cfg: &Config, policy: PolicyKind, fb: Feedback, stride: usize, seed: u64) -> FiniteRun {
-    let laws = TravelLaws::new(cfg);
-    let enc = Encounters::new(cfg, &laws);
-    let legs = TripLegs::new(cfg, &laws, fb);
-    let (exit_rim, exit_start) = (Draw::new(&legs.exit_rim), Draw::new(&legs.exit_start));
-    let (delivery, homing) = (Draw::new(&legs.delivery), Draw::new(&legs.homing));
-    let unseen = legs.search.survival(legs.timeout);
+/// The laws a finite run draws from, built once per (config, rates).
+pub struct Setup {
+    enc: Encounters,
+    legs: TripLegs,
+    exit_rim: Draw,
+    exit_start: Draw,
+    delivery: Draw,
+    homing: Draw,
+    /// P(no sighting in the first tau ticks out), up to T2.
+    unseen: Vec<f64>,
+}
+
+impl Setup {
+    /// The legs of `cfg` with the rates `fb` (the deterministic solution's
+    /// self-consistent ones, so both versions share them).
+    pub fn new(cfg: &Config, fb: Feedback) -> Self {
+        let laws = TravelLaws::new(cfg);
+        let legs = TripLegs::new(cfg, &laws, fb);
+        Self {
+            enc: Encounters::new(cfg, &laws),
+            exit_rim: Draw::new(&legs.exit_rim),
+            exit_start: Draw::new(&legs.exit_start),
+            delivery: Draw::new(&legs.delivery),
+            homing: Draw::new(&legs.homing),
+            unseen: legs.search.survival(legs.timeout),
+            legs,
+        }
+    }
+}
+
+/// Runs the finite model once with `seed`.
+pub fn run(cfg: &Config, policy: PolicyKind, setup: &Setup, stride: usize, seed: u64) -> FiniteRun {
+    let Setup {
+        enc,
+        legs,
+        exit_rim,
+        exit_start,
+        delivery,
+        homing,
+        unseen,
+    } = setup;
     let mut rng = Streams::new(seed);
 
     let steps = cfg.mission_steps as usize;
@@ -308,8 +340,9 @@ mod tests {
         let cfg = Config::default();
         for policy in PolicyKind::ALL {
             let sol = solve(&cfg, policy, Options::default());
-            let a = run(&cfg, policy, sol.feedback, 10, 7);
-            let b = run(&cfg, policy, sol.feedback, 10, 7);
+            let setup = Setup::new(&cfg, sol.feedback);
+            let a = run(&cfg, policy, &setup, 10, 7);
+            let b = run(&cfg, policy, &setup, 10, 7);
             assert_eq!(a.food, b.food);
             for j in 0..a.food.len() {
                 let total: f64 = a.occupancy.iter().map(|o| o[j]).sum();

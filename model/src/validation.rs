@@ -201,16 +201,11 @@ pub fn compare(
         .map(|r| simulate(cfg, policy, first_seed.wrapping_add(r), stride))
         .collect::<Result<_, _>>()?;
 
+    let setup = crate::finite::Setup::new(cfg, solution.feedback);
     let finite: Vec<RunCurves> = (0..runs as u64)
         .into_par_iter()
         .map(|r| {
-            let f = crate::finite::run(
-                cfg,
-                policy,
-                solution.feedback,
-                stride,
-                first_seed.wrapping_add(r),
-            );
+            let f = crate::finite::run(cfg, policy, &setup, stride, first_seed.wrapping_add(r));
             RunCurves {
                 occupancy: f.occupancy,
                 food: f.food,
