@@ -58,28 +58,50 @@ impl Encounters {
         self.mobile_pair * pairs + self.search_standing * searching * standing
     }
 
-    /// Avoidances of one robot arriving at the rim with `standing` robots on
-    /// it. The standing robots block stretches of width 2d of the rim,
-    /// placed at random (a Boolean model of rate rho = N_s / 2 pi R): the
-    /// arrival is blocked with chance b = 1 - exp(-2 d rho), and a blocked
-    /// robot side-steps along the blocked run, one avoidance per side-step
-    /// of `v side_step_time`, until it clears the run's nearer end. Covered
-    /// runs have mean length l = (exp(2 d rho) - 1) / rho; taking them
-    /// exponential, the length-biased distance to the nearer end is l / 2.
-    pub fn per_arrival(&self, standing: f64) -> f64 {
-        let rho = standing * self.rim_density;
-        if rho <= 0.0 {
-            return 0.0;
+    /// The standing crowd on the rim as hard rods (a Tonks gas): `n` robots
+    /// at random on the circle of length C = 2 pi R, no two centres closer
+    /// than d (they avoided each other while arriving), so the gaps between
+    /// cores of length d are exponential with mean mu = (C - n d) / n. A
+    /// crossing is blocked where some standing robot is within d of its
+    /// path: each robot blocks its core plus half of each gap, up to d/2 a
+    /// side. Returns (blocked fraction b, mean length of a blocked run).
+    fn rim_crowd(&self, standing: f64) -> (f64, f64) {
+        let n = standing.max(0.0);
+        if n <= 0.0 {
+            return (0.0, 0.0);
         }
-        let x = self.width * rho;
-        let run = x.exp_m1() / rho;
-        self.rim_blocked(standing) * (1.0 + 0.5 * run / self.side_step)
+        let rim = 1.0 / self.rim_density;
+        let core = 0.5 * self.width;
+        let mu = ((rim - n * core) / n).max(1e-9);
+        let closed = -(-core / mu).exp_m1(); // P(gap < d): the next robot's band touches
+        let covered = core + mu * closed; // E[core + min(gap, d)]
+        let blocked = (n * covered / rim).min(1.0);
+        // A run holds K robots, K geometric with P(K > k) = closed^k; it spans
+        // K cores, the K - 1 closed gaps inside it, and d/2 at each end.
+        let robots = 1.0 / (1.0 - closed).max(1e-9);
+        let inner_gap = if closed > 0.0 {
+            mu - core * (1.0 - closed) / closed
+        } else {
+            0.0
+        };
+        let run = robots * core + (robots - 1.0) * inner_gap.max(0.0) + core;
+        (blocked, run)
     }
 
-    /// The chance that a robot crossing the rim meets a standing robot in
-    /// its band (the Boolean model of [`Encounters::per_arrival`]).
+    /// Avoidances of one robot arriving at the rim with `standing` robots on
+    /// it: blocked with chance b ([`Encounters::rim_blocked`]), a robot
+    /// side-steps along the blocked run, one avoidance per side-step of
+    /// `v side_step_time`, until it clears the run's nearer end; the
+    /// length-biased distance to it is taken as half the mean run.
+    pub fn per_arrival(&self, standing: f64) -> f64 {
+        let (blocked, run) = self.rim_crowd(standing);
+        blocked * (1.0 + 0.5 * run / self.side_step)
+    }
+
+    /// The chance that a robot crossing the rim meets a standing robot
+    /// within reach of its path.
     pub fn rim_blocked(&self, standing: f64) -> f64 {
-        -(-self.width * standing.max(0.0) * self.rim_density).exp_m1()
+        self.rim_crowd(standing).0
     }
 
     /// The chance that a robot leaving through the rim is sent back across

@@ -13,11 +13,12 @@
 //!
 //! The criteria are occupancy error <= 0.10 N_T in every state, F
 //! error <= 15 %, V_f inside the widened 99 % interval, and both signs.
-//! The tests below assert each criterion where the model meets it. Where
-//! it does not (Wait occupancy in both versions, Search occupancy of the
-//! deterministic equations; V_f at L = 3 m; the sign of m_v at L = 4 m:
-//! docs/model.md §13), `known_gaps` states the criterion and fails today;
-//! it is `#[ignore]`d so that the suite stays green, and runs with
+//! Two versions of the model are judged: the deterministic rate equations
+//! ("mean-field") and the same rates sampled for 15 robots ("finite").
+//! The tests below assert every criterion in every cell except the listed
+//! gaps (`OCCUPANCY_GAPS`, `V_F_GAPS`, and the sign of m_v at L = 4 m:
+//! docs/model.md §13.5); `known_gaps` asserts those and fails today. It is
+//! `#[ignore]`d so that the suite stays green, and runs with
 //! `cargo test --release -p swarm-tests --test meanfield -- --ignored`.
 
 use kernel::{Config, PolicyKind};
@@ -83,23 +84,45 @@ fn welch_p(a: &model::validation::Estimate, b: &model::validation::Estimate) -> 
     2.0 * (1.0 - dist.cdf(t.abs()))
 }
 
-#[test]
-fn occupancy_of_capture_delivery_return_deposit_within_threshold() {
+/// Which occupancy error: (fixture, policy, version, state).
+type Key = (&'static str, &'static str, &'static str, &'static str);
+
+/// The occupancy errors above the threshold today (docs/model.md §13.5);
+/// `known_gaps` asserts them.
+const OCCUPANCY_GAPS: &[Key] = &[
+    ("paper-L4", "artm", "mean-field", "wait"),
+    ("paper-L4", "artm", "mean-field", "search"),
+    ("paper-L3", "rtsm", "mean-field", "wait"),
+    ("paper-L3", "rtsm", "mean-field", "search"),
+    ("paper-L3", "rtsm", "finite", "wait"),
+    ("paper-L3", "artm", "mean-field", "wait"),
+    ("paper-L3", "artm", "mean-field", "search"),
+];
+
+/// Every (cell, version, state) occupancy error with its label.
+fn occupancy_errors() -> Vec<(Key, f64)> {
+    let mut out = Vec::new();
     for c in cells() {
-        for state in ["capture", "delivery", "return", "deposit"] {
-            for (which, errors) in [
-                ("mean-field", &c.comparison.errors),
-                ("finite", &c.comparison.errors_finite),
-            ] {
-                let e = errors[state];
-                assert!(
-                    e <= OCCUPANCY,
-                    "{} {} {state} ({which}): error {e:.3} N_T > {OCCUPANCY}",
-                    c.fixture,
-                    c.policy
-                );
+        for (which, errors) in [
+            ("mean-field", &c.comparison.errors),
+            ("finite", &c.comparison.errors_finite),
+        ] {
+            for state in ["wait", "search", "capture", "delivery", "return", "deposit"] {
+                out.push(((c.fixture, c.policy.name(), which, state), errors[state]));
             }
         }
+    }
+    out
+}
+
+#[test]
+fn occupancy_within_threshold_outside_the_listed_gaps() {
+    // 4 cells x 2 versions x 6 states = 48 errors, 7 listed as gaps.
+    for (key, e) in occupancy_errors() {
+        if OCCUPANCY_GAPS.contains(&key) {
+            continue;
+        }
+        assert!(e <= OCCUPANCY, "{key:?}: error {e:.3} N_T > {OCCUPANCY}");
     }
 }
 
@@ -142,28 +165,26 @@ fn finite_swarm_explains_part_of_the_wait_and_search_error() {
     }
 }
 
-#[test]
-fn finite_swarm_search_occupancy_within_threshold() {
-    for c in cells() {
-        let e = c.comparison.errors_finite["search"];
-        assert!(
-            e <= OCCUPANCY,
-            "{} {} search (finite): error {e:.3} N_T > {OCCUPANCY}",
-            c.fixture,
-            c.policy
-        );
-    }
-}
+/// Cells whose V_f misses the widened interval today.
+const V_F_GAPS: &[(&str, PolicyKind)] = &[("paper-L3", PolicyKind::Rtsm)];
 
 #[test]
-fn v_f_inside_the_widened_interval_at_four_metres() {
-    for policy in [PolicyKind::Rtsm, PolicyKind::Artm] {
-        let c = cell("paper-L4", policy);
+fn v_f_inside_the_widened_interval_outside_the_listed_gaps() {
+    for (fixture, policy) in [
+        ("paper-L4", PolicyKind::Rtsm),
+        ("paper-L4", PolicyKind::Artm),
+        ("paper-L3", PolicyKind::Rtsm),
+        ("paper-L3", PolicyKind::Artm),
+    ] {
+        if V_F_GAPS.contains(&(fixture, policy)) {
+            continue;
+        }
+        let c = cell(fixture, policy);
         let [lo, hi] = c.V_f_sim.ci99;
         let (lo, hi) = (lo * (1.0 - V_F_TOLERANCE), hi * (1.0 + V_F_TOLERANCE));
         assert!(
             (lo..=hi).contains(&c.V_f_model),
-            "paper-L4 {policy}: V_f model {:.3} outside [{lo:.3}, {hi:.3}]",
+            "{fixture} {policy}: V_f model {:.3} outside [{lo:.3}, {hi:.3}]",
             c.V_f_model
         );
     }
@@ -198,30 +219,24 @@ fn sign_of_the_v_f_difference() {
 #[ignore = "known gaps of the model, docs/model.md §13; fails today"]
 fn known_gaps() {
     let mut failures = Vec::new();
-    for c in cells() {
-        for state in ["wait", "search"] {
-            for (which, errors) in [
-                ("mean-field", &c.comparison.errors),
-                ("finite", &c.comparison.errors_finite),
-            ] {
-                let e = errors[state];
-                if e > OCCUPANCY {
-                    failures.push(format!(
-                        "{} {} {state} ({which}): {e:.3} N_T",
-                        c.fixture, c.policy
-                    ));
-                }
-            }
+    for (key, e) in occupancy_errors() {
+        if OCCUPANCY_GAPS.contains(&key) && e > OCCUPANCY {
+            failures.push(format!("{key:?}: occupancy error {e:.3} N_T > {OCCUPANCY}"));
         }
-        let [lo, hi] = c.comparison.V_f_sim.ci99;
+    }
+    for &(fixture, policy) in V_F_GAPS {
+        let c = cell(fixture, policy);
+        let [lo, hi] = c.V_f_sim.ci99;
         let (lo, hi) = (lo * (1.0 - V_F_TOLERANCE), hi * (1.0 + V_F_TOLERANCE));
-        if !(lo..=hi).contains(&c.comparison.V_f_model) {
+        if !(lo..=hi).contains(&c.V_f_model) {
             failures.push(format!(
-                "{} {} V_f: model {:.3} outside [{lo:.3}, {hi:.3}]",
-                c.fixture, c.policy, c.comparison.V_f_model
+                "{fixture} {policy} V_f: model {:.3} outside [{lo:.3}, {hi:.3}]",
+                c.V_f_model
             ));
         }
     }
+    // The sign of RTSM - ARTM in m_v, where the simulated difference is
+    // significant (Welch, p < ALPHA).
     for fixture in ["paper-L4", "paper-L3"] {
         let (r, a) = (
             cell(fixture, PolicyKind::Rtsm),
