@@ -228,7 +228,8 @@ pub fn run(max_n: usize, paper_runs: u64, stepped_runs: u64) -> Result<BenchRepo
     let mut model_solve_ms = Vec::new();
     for sc in paper_scenarios()? {
         for policy in [PolicyKind::Rtsm, PolicyKind::Artm] {
-            let ms = crate::meanfield::solve_ms(&sc.config, policy, model::Options::default());
+            let (_, ms) =
+                crate::meanfield::timed_solve(&sc.config, policy, model::Options::default());
             model_solve_ms.push(ModelSolve {
                 config: sc.label.clone(),
                 policy: policy.name().to_string(),

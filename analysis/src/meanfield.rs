@@ -7,8 +7,8 @@
 
 use crate::cli::CliError;
 use kernel::{Config, PolicyKind};
-use model::validation::{compare, Comparison};
-use model::Options;
+use model::validation::{compare_solution, Comparison};
+use model::{Options, Solution};
 use std::time::Instant;
 
 /// The thresholds the statistical suite holds the model to (issue 5).
@@ -18,17 +18,18 @@ pub const FOOD_THRESHOLD: f64 = 0.15;
 /// How many solves the reported solve time is the median of.
 const SOLVES: usize = 7;
 
-/// Median wall time of one solve, in milliseconds.
-pub fn solve_ms(cfg: &Config, policy: PolicyKind, opts: Options) -> f64 {
-    let mut times: Vec<f64> = (0..SOLVES)
-        .map(|_| {
-            let t = Instant::now();
-            std::hint::black_box(model::solve(cfg, policy, opts));
-            t.elapsed().as_secs_f64() * 1e3
-        })
-        .collect();
+/// Solves the model `SOLVES` times: the solution and the median wall time
+/// of one solve, in milliseconds.
+pub fn timed_solve(cfg: &Config, policy: PolicyKind, opts: Options) -> (Solution, f64) {
+    let mut times = Vec::with_capacity(SOLVES);
+    let mut solution = None;
+    for _ in 0..SOLVES {
+        let t = Instant::now();
+        solution = Some(std::hint::black_box(model::solve(cfg, policy, opts)));
+        times.push(t.elapsed().as_secs_f64() * 1e3);
+    }
     times.sort_by(f64::total_cmp);
-    times[SOLVES / 2]
+    (solution.expect("SOLVES > 0"), times[SOLVES / 2])
 }
 
 /// Runs the comparison on the current rayon pool.
@@ -39,8 +40,8 @@ pub fn run(
     first_seed: u64,
     opts: Options,
 ) -> Result<(Comparison, f64), CliError> {
-    let ms = solve_ms(cfg, policy, opts);
-    let (comparison, _) = compare(cfg, policy, runs, first_seed, opts)
+    let (solution, ms) = timed_solve(cfg, policy, opts);
+    let comparison = compare_solution(cfg, policy, &solution, runs, first_seed, opts.stride)
         .map_err(|e| CliError::Failed(e.to_string()))?;
     Ok((comparison, ms))
 }

@@ -16,7 +16,7 @@ use crate::encounter::Encounters;
 use crate::future::Future;
 use crate::geometry::TravelLaws;
 use crate::harvest::{self, Traffic};
-use crate::steady::{reference_trip, Steady};
+use crate::steady::Steady;
 use crate::trip::{Start, TripKernels, TripLegs};
 use kernel::allocation::{artm_activity, p_sigmoid, p_threshold, rtsm_theta_real, stimulus};
 use kernel::world::State;
@@ -102,20 +102,10 @@ pub struct Solution {
     /// Eq. 9 over every tick of the mission, E|F_d - F| with F spread
     /// around the curve by shot noise (docs/model.md §12).
     pub v_f: f64,
-    /// Eq. 9 of the mean curve alone, |F_d - mean F| (a lower bound).
-    pub v_f_mean_curve: f64,
     /// Eq. 10 and eq. 11 at the end.
     pub e_e: f64,
     pub m_v_final: f64,
     pub rates: Rates,
-    /// Trips started per second and robots searching, mission averages
-    /// (the inputs of the self-consistent sighting rate).
-    pub departure_rate: f64,
-    pub mean_searching: f64,
-    /// Robots standing in the nest (Wait and Deposit), mission average.
-    pub mean_standing: f64,
-    /// Expected time a searcher spends on its outward leg (s).
-    pub outward_s: f64,
     /// The self-consistent sighting rate and rim delay this solution used.
     pub feedback: Feedback,
     /// The steady state they are consistent with (`steady`).
@@ -212,7 +202,7 @@ pub fn solve(cfg: &Config, policy: PolicyKind, opts: Options) -> Solution {
     while iterations < MAX_ITERATIONS {
         iterations += 1;
         let legs = TripLegs::new(cfg, &laws, fb);
-        steady = Steady::new(cfg, &enc, &reference_trip(&legs));
+        steady = Steady::new(cfg, &enc, &TripKernels::new(&legs, Start::Rim));
         let mut next = fb;
         if opts.depletion {
             let outward = steady.departures * (legs.exit_rim.mean() * dt + legs.search.outward_s);
@@ -305,13 +295,8 @@ fn integrate(
         v_f: 0.0,
         e_e: 0.0,
         m_v_final: 0.0,
-        departure_rate: 0.0,
-        mean_searching: 0.0,
-        mean_standing: 0.0,
-        outward_s: legs.search.outward_s,
         feedback: fb,
         steady: Steady::default(),
-        v_f_mean_curve: 0.0,
         rates: Rates {
             find_rate_uniform: harvest::uniform_rate(cfg, laws),
             find_rate: legs.search.mean_rate(60.0, dt),
@@ -332,8 +317,7 @@ fn integrate(
     let mut n_wait = n_total;
     let mut last = Departures::default();
     let (mut m_window, mut unreported, mut avoidances, mut credited) = (0.0, 0.0, 0.0, 0.0);
-    let (mut deviation, mut deviation_mean_curve) = (0.0, 0.0);
-    let (mut departed, mut searched, mut stood) = (0.0, 0.0, 0.0);
+    let mut deviation = 0.0;
     let trip_ticks = from_rim.mean_length().round() as usize;
     let mut recent = 0.0;
     let nodes = crate::noise::normal_nodes(16, 4.0);
@@ -464,11 +448,6 @@ fn integrate(
         // by one item and the swarm corrects F no faster than one trip, so
         // Var F ~ the items credited within the last mean trip.
         deviation += mean_abs_normal(cfg.desired_food - food, spread);
-        deviation_mean_curve += (cfg.desired_food - food).abs();
-        departed += now.rim + now.start;
-        let after = future.at(k);
-        searched += after[SEARCHING];
-        stood += n_wait + after[DEPOSITING];
         if k % stride == 0 {
             sol.times.push(cfg.tick_time(k as u64));
             sol.food.push(food);
@@ -481,10 +460,6 @@ fn integrate(
         sol.occupancy[s.index()] = trip_occupancy[s.index()][1..=outputs].to_vec();
     }
     sol.v_f = deviation / steps as f64;
-    sol.v_f_mean_curve = deviation_mean_curve / steps as f64;
-    sol.departure_rate = departed / cfg.duration();
-    sol.mean_searching = searched / steps as f64;
-    sol.mean_standing = stood / steps as f64;
     sol.m_v_final = avoidances / n_total;
     sol.e_e = if credited > 0.0 { food / credited } else { 0.0 };
     sol

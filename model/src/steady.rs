@@ -15,7 +15,7 @@
 //! here, once, and the full equations are integrated once with them.
 
 use crate::encounter::Encounters;
-use crate::trip::{Start, TripKernels};
+use crate::trip::TripKernels;
 use kernel::world::State;
 use kernel::Config;
 
@@ -34,7 +34,8 @@ pub struct Steady {
 }
 
 impl Steady {
-    /// The steady state of trips with kernels `trip` (started from the rim).
+    /// The steady state of trips with kernels `trip` (started from the rim,
+    /// as every trip but a robot's first).
     pub fn new(cfg: &Config, enc: &Encounters, trip: &TripKernels) -> Self {
         let dt = cfg.control_period;
         let n = cfg.n_robots as f64;
@@ -81,17 +82,12 @@ impl Steady {
     }
 }
 
-/// Kernels of a trip from the rim, the steady state's reference trip.
-pub fn reference_trip(legs: &crate::trip::TripLegs) -> TripKernels {
-    TripKernels::new(legs, Start::Rim)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::geometry::TravelLaws;
     use crate::solver::Feedback;
-    use crate::trip::TripLegs;
+    use crate::trip::{Start, TripLegs};
 
     #[test]
     fn balance_holds_at_the_steady_state() {
@@ -99,7 +95,7 @@ mod tests {
         let laws = TravelLaws::new(&cfg);
         let enc = Encounters::new(&cfg, &laws);
         let legs = TripLegs::new(&cfg, &laws, Feedback::default());
-        let trip = reference_trip(&legs);
+        let trip = TripKernels::new(&legs, Start::Rim);
         let s = Steady::new(&cfg, &enc, &trip);
         let dt = cfg.control_period;
         let income = s.departures * trip.success() * cfg.food_energy;

@@ -188,14 +188,27 @@ pub fn compare(
     runs: usize,
     first_seed: u64,
     opts: Options,
-) -> Result<(Comparison, Solution), ValidationError> {
+) -> Result<Comparison, ValidationError> {
+    let solution = solve(cfg, policy, opts);
+    compare_solution(cfg, policy, &solution, runs, first_seed, opts.stride)
+}
+
+/// Compares an already solved model (solved with curves every `stride`
+/// ticks) with `runs` simulated runs.
+pub fn compare_solution(
+    cfg: &Config,
+    policy: PolicyKind,
+    solution: &Solution,
+    runs: usize,
+    first_seed: u64,
+    stride: u64,
+) -> Result<Comparison, ValidationError> {
     if runs < 2 {
         return Err(ValidationError(format!(
             "runs = {runs}: an ensemble needs at least 2 runs"
         )));
     }
-    let stride = opts.stride.max(1) as usize;
-    let solution = solve(cfg, policy, opts);
+    let stride = stride.max(1) as usize;
     let sims: Vec<RunCurves> = (0..runs as u64)
         .into_par_iter()
         .map(|r| simulate(cfg, policy, first_seed.wrapping_add(r), stride))
@@ -299,5 +312,5 @@ pub fn compare(
         rates: solution.rates.clone(),
         feedback: solution.feedback,
     };
-    Ok((comparison, solution))
+    Ok(comparison)
 }

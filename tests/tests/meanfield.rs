@@ -53,9 +53,8 @@ fn cells() -> &'static [Cell] {
         for fixture_name in ["paper-L4", "paper-L3"] {
             let cfg: Config = fixture(&format!("{fixture_name}.json"));
             for policy in [PolicyKind::Rtsm, PolicyKind::Artm] {
-                let (comparison, _) =
-                    compare(&cfg, policy, RUNS, FIRST_SEED, model::Options::default())
-                        .expect("ensemble runs");
+                let comparison = compare(&cfg, policy, RUNS, FIRST_SEED, model::Options::default())
+                    .expect("ensemble runs");
                 out.push(Cell {
                     fixture: fixture_name,
                     policy,
