@@ -58,27 +58,31 @@ pub fn table(label: &str, c: &Comparison, solve_ms: f64) -> String {
         c.first_seed + c.runs as u64 - 1
     );
     out += &format!(
-        "{:<16}{:>14}{:>14}{:>12}\n",
-        "state", "mean-field", "finite N", "threshold"
+        "{:<16}{:>14}{:>14}{:>14}{:>12}\n",
+        "state", "mean-field", "in phase", "finite N", "threshold"
     );
     for s in &c.states {
-        let (m, f) = (c.errors[s], c.errors_finite[s]);
+        let (m, p, f) = (c.errors[s], c.errors_in_phase[s], c.errors_finite[s]);
         out += &format!(
-            "{:<16}{:>10.3} {:<5}{:>8.3} {:<5}{:>8.2} N_T\n",
+            "{:<16}{:>10.3} {:<5}{:>8.3} {:<5}{:>8.3} {:<5}{:>8.2} N_T\n",
             s,
             m,
             verdict(m, OCCUPANCY_THRESHOLD),
+            p,
+            verdict(p, OCCUPANCY_THRESHOLD),
             f,
             verdict(f, OCCUPANCY_THRESHOLD),
             OCCUPANCY_THRESHOLD
         );
     }
-    let (m, f) = (c.errors["F"], c.errors_finite["F"]);
+    let (m, p, f) = (c.errors["F"], c.errors_in_phase["F"], c.errors_finite["F"]);
     out += &format!(
-        "{:<16}{:>9.1} % {:<5}{:>7.1} % {:<5}{:>9.0} %\n",
+        "{:<16}{:>9.1} % {:<5}{:>7.1} % {:<5}{:>7.1} % {:<5}{:>9.0} %\n",
         "F after 120 s",
         100.0 * m,
         verdict(m, FOOD_THRESHOLD),
+        100.0 * p,
+        verdict(p, FOOD_THRESHOLD),
         100.0 * f,
         verdict(f, FOOD_THRESHOLD),
         100.0 * FOOD_THRESHOLD
@@ -104,6 +108,13 @@ pub fn table(label: &str, c: &Comparison, solve_ms: f64) -> String {
         ci(&c.E_e_sim)
     );
     let r = &c.rates;
+    out += &format!(
+        "runs' clock spread (sd): {:.0} s at {:.0} s, {:.0} s at the end (one item = {:.1} s of drain)\n",
+        c.clock_sd_s.get(c.times.len() / 4).copied().unwrap_or(0.0),
+        c.times.get(c.times.len() / 4).copied().unwrap_or(0.0),
+        c.clock_sd_s.last().copied().unwrap_or(0.0),
+        r.item_drain_s
+    );
     out += &format!(
         "rates: sighting {:.4}/s roaming ({:.4}/s over the first minute out), trip success {:.3}, mean trip {:.1} s, \
          exit {:.1} s, delivery {:.1} s, homing {:.1} s (rim delay {:.2} s), {} fixed-point iterations\n",

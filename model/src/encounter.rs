@@ -18,6 +18,9 @@ pub struct Encounters {
     /// Encounter rate of one pair of mobile robots (1/s); each encounter
     /// is two avoidances.
     pub mobile_pair: f64,
+    /// Encounter rate of one pair of robots both on their way out across
+    /// the nest (1/s): the same kinetic rate over the nest's area.
+    pub nest_pair: f64,
     /// Rate at which one searcher meets one given standing robot (1/s).
     pub search_standing: f64,
     /// Avoidances of one robot leaving the start lattice, per standing robot.
@@ -40,6 +43,7 @@ impl Encounters {
         let rim = std::f64::consts::TAU * cfg.nest_radius;
         Self {
             mobile_pair: width * 4.0 * v / std::f64::consts::PI / laws.robot_area,
+            nest_pair: width * 4.0 * v / std::f64::consts::PI / nest_area,
             search_standing: width * v / laws.robot_area,
             exit_start: width * laws.exit_path_start / nest_area,
             inwards: 1.0 - laws.exit_rim.p[0],
@@ -51,11 +55,20 @@ impl Encounters {
     }
 
     /// Avoidances per second among `mobile` robots, of which `searching`
-    /// roam, with `standing` robots in the nest. E[M (M - 1)] is taken as
+    /// search and `exiting` of those are still crossing the nest on their
+    /// way out, with `standing` robots in the nest. Every trip starts and
+    /// ends at the nest, so movers are not uniform: the exiting ones are
+    /// taken uniform over the nest's disc, the others over the arena (and
+    /// the two groups do not meet). E[M (M - 1)] is taken as
     /// M^2 (1 - 1/N_T), its value when M is binomial over the N_T robots.
-    pub fn rate(&self, mobile: f64, searching: f64, standing: f64) -> f64 {
-        let pairs = mobile * mobile * (1.0 - 1.0 / self.n_total);
-        self.mobile_pair * pairs + self.search_standing * searching * standing
+    /// The exiting robots' encounters with the standing crowd are those of
+    /// [`Encounters::per_rim_departure`].
+    pub fn rate(&self, mobile: f64, searching: f64, exiting: f64, standing: f64) -> f64 {
+        let pairs = |m: f64| m * m * (1.0 - 1.0 / self.n_total);
+        let roaming = (mobile - exiting).max(0.0);
+        self.mobile_pair * pairs(roaming)
+            + self.nest_pair * pairs(exiting)
+            + self.search_standing * (searching - exiting).max(0.0) * standing
     }
 
     /// The standing crowd on the rim as hard rods (a Tonks gas): `n` robots

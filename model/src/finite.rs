@@ -168,6 +168,9 @@ pub fn run(cfg: &Config, policy: PolicyKind, setup: &Setup, stride: usize, seed:
     let mut calendar: Vec<Vec<(usize, State)>> = vec![Vec::new(); horizon + 1];
     let mut counts = [0usize; 6];
     counts[State::Wait.index()] = n_total;
+    // Searchers still crossing the nest, and the ticks their exits end.
+    let mut exiting = 0usize;
+    let mut exits_ending = vec![0usize; horizon + 1];
 
     let mut out = FiniteRun {
         occupancy: Default::default(),
@@ -183,6 +186,7 @@ pub fn run(cfg: &Config, policy: PolicyKind, setup: &Setup, stride: usize, seed:
     let mut last_departures = (0usize, 0usize);
 
     for k in 1..=steps {
+        exiting -= exits_ending[k];
         let mobile: usize = State::ALL
             .iter()
             .filter(|s| s.is_mobile())
@@ -212,7 +216,12 @@ pub fn run(cfg: &Config, policy: PolicyKind, setup: &Setup, stride: usize, seed:
 
         // Costs and avoidances, with the rates of `encounter`.
         let expected = cfg.control_period
-            * enc.rate(mobile as f64, searching as f64, standing as f64)
+            * enc.rate(
+                mobile as f64,
+                searching as f64,
+                exiting as f64,
+                standing as f64,
+            )
             + enc.at_nest(
                 last_departures.0 as f64,
                 last_departures.1 as f64,
@@ -269,6 +278,10 @@ pub fn run(cfg: &Config, policy: PolicyKind, setup: &Setup, stride: usize, seed:
                     Start::Rim => exit_rim.sample(&mut rng.trips),
                     Start::Lattice => exit_start.sample(&mut rng.trips),
                 };
+                if exit > 0 {
+                    exiting += 1;
+                    exits_ending[(k + exit + 1).min(horizon)] += 1;
+                }
                 // The first tick out whose survival falls below a uniform draw.
                 let u: f64 = rng.trips.random();
                 let sighting = exit + unseen.partition_point(|s| *s >= u);

@@ -13,6 +13,7 @@
 //! - [`encounter`]: avoidance rates from kinetic theory.
 //! - [`harvest`]: the sighting rate, items near the nest being taken first.
 //! - [`classes`]: exponent and threshold classes; ARTM's transfer matrix.
+//! - [`dephase`]: one run's curve averaged over the runs' clock spread.
 //! - [`future`]: the distributed-delay integrator.
 //! - [`noise`]: expectations over Gaussian noise.
 //! - [`steady`]: the steady state from energy balance (for the self-consistent rates).
@@ -21,6 +22,7 @@
 //! - [`validation`]: the model beside a simulated ensemble.
 
 pub mod classes;
+pub mod dephase;
 pub mod encounter;
 pub mod finite;
 pub mod future;

@@ -12,6 +12,7 @@
 //! and first order in dt for the couplings through F, N_w and m.
 
 use crate::classes::{artm_transfer, Classes};
+use crate::dephase;
 use crate::encounter::Encounters;
 use crate::future::Future;
 use crate::geometry::TravelLaws;
@@ -82,6 +83,10 @@ pub struct Rates {
     pub trip_success: f64,
     /// Mean trip, departure to Wait (s).
     pub mean_trip_s: f64,
+    /// Seconds the swarm takes to consume one item while it waits for F to
+    /// drain to F_d: what one item more or less shifts a run's clock by
+    /// (`dephase`).
+    pub item_drain_s: f64,
     /// Mean legs (s).
     pub exit_rim_s: f64,
     pub exit_start_s: f64,
@@ -95,10 +100,19 @@ pub struct Rates {
 #[derive(Clone, Debug)]
 pub struct Solution {
     pub times: Vec<f64>,
-    /// Expected robots in each state, indexed like `State::ALL`.
+    /// The ensemble's expected robots in each state, indexed like
+    /// `State::ALL`: the in-phase curves averaged over the runs' clock
+    /// spread (`dephase`).
     pub occupancy: [Vec<f64>; 6],
     pub food: Vec<f64>,
     pub m_v: Vec<f64>,
+    /// The curves of the rate equations themselves: one run's course,
+    /// with its clock at the mean (a relaxation cycle where the runs
+    /// cycle).
+    pub occupancy_in_phase: [Vec<f64>; 6],
+    pub food_in_phase: Vec<f64>,
+    /// Standard deviation of a run's clock around the curves' (s).
+    pub clock_sd: Vec<f64>,
     /// Eq. 9 over every tick of the mission, E|F_d - F| with F spread
     /// around the curve by shot noise (docs/model.md §12).
     pub v_f: f64,
@@ -114,7 +128,7 @@ pub struct Solution {
 
 /// The quantities the equations read back from the departures so far,
 /// as channels of one [`Future`].
-const CHANNELS: usize = 6;
+const CHANNELS: usize = 7;
 const TO_WAIT: usize = 0;
 const CREDIT: usize = 1;
 const ENTRIES: usize = 2;
@@ -122,6 +136,8 @@ const SEARCHING: usize = 3;
 const DEPOSITING: usize = 4;
 /// Search, Capture, Delivery, Return: the robots that move and avoid.
 const MOBILE: usize = 5;
+/// Searchers still crossing the nest on their way out.
+const EXITING: usize = 6;
 
 /// A trip's kernels as [`Future`] channels.
 fn packed(k: &TripKernels) -> Vec<[f64; CHANNELS]> {
@@ -133,6 +149,7 @@ fn packed(k: &TripKernels) -> Vec<[f64; CHANNELS]> {
             row[ENTRIES] = k.nest_entry[a];
             row[SEARCHING] = k.occupancy[State::Search.index()][a];
             row[DEPOSITING] = k.occupancy[State::Deposit.index()][a];
+            row[EXITING] = k.exiting[a];
             row[MOBILE] = State::ALL
                 .iter()
                 .filter(|s| s.is_mobile())
@@ -292,6 +309,9 @@ fn integrate(
         occupancy: Default::default(),
         food: Vec::with_capacity(outputs),
         m_v: Vec::with_capacity(outputs),
+        occupancy_in_phase: Default::default(),
+        food_in_phase: Vec::new(),
+        clock_sd: Vec::new(),
         v_f: 0.0,
         e_e: 0.0,
         m_v_final: 0.0,
@@ -304,6 +324,7 @@ fn integrate(
             iterations: 1,
             trip_success: from_rim.success(),
             mean_trip_s: from_rim.mean_length() * dt,
+            item_drain_s: 0.0,
             exit_rim_s: legs.exit_rim.mean() * dt,
             exit_start_s: laws.exit_start.mean() * dt,
             delivery_s: legs.delivery.mean() * dt,
@@ -321,19 +342,23 @@ fn integrate(
     let trip_ticks = from_rim.mean_length().round() as usize;
     let mut recent = 0.0;
     let nodes = crate::noise::normal_nodes(16, 4.0);
+    // Each credit ends a trip that brought an item with chance s.
+    let (success, mut credit_variance) = (from_rim.success(), 0.0);
+    let mut variance_at = Vec::with_capacity(outputs);
 
     for k in 1..=steps {
         // (t_{k-1}, t_k]: costs, avoidances, arrivals, credits.
         let (before, now_) = (future.at(k - 1), future.at(k));
         let standing = n_wait + before[DEPOSITING];
         let arriving = now_[ENTRIES];
-        let avoid = dt * enc.rate(before[MOBILE], before[SEARCHING], standing)
+        let avoid = dt * enc.rate(before[MOBILE], before[SEARCHING], before[EXITING], standing)
             + enc.at_nest(last.rim, last.start, arriving, standing);
         let active = n_total - n_wait;
         food -= (cfg.robot_cost_per_step * active + cfg.swarm_cost_per_step) / cfg.food_energy;
         food -= avoid * cfg.avoidance_cost / cfg.food_energy;
         food += now_[CREDIT];
         credited += now_[CREDIT];
+        credit_variance += now_[CREDIT] * (1.0 - success);
         avoidances += avoid;
         // Arriving robots report what the robots out there carry, pro rata.
         unreported += avoid;
@@ -368,7 +393,7 @@ fn integrate(
         // Decisions at t_k (the robots still on the lattice have waited
         // since t = 0, so they draw from the first tick after T1).
         recent += now_[CREDIT] - future.at(k.saturating_sub(trip_ticks))[CREDIT];
-        let spread = recent.max(0.0).sqrt();
+        let spread = (recent.max(0.0) * (1.0 - success)).sqrt();
         let s = stimulus(cfg.desired_food, food);
         let stimuli: Vec<(f64, f64)> = if opts.food_spread {
             nodes
@@ -453,6 +478,7 @@ fn integrate(
             sol.food.push(food);
             sol.m_v.push(avoidances / n_total);
             sol.occupancy[State::Wait.index()].push(n_wait);
+            variance_at.push(credit_variance);
         }
     }
 
@@ -461,8 +487,58 @@ fn integrate(
     }
     sol.v_f = deviation / steps as f64;
     sol.m_v_final = avoidances / n_total;
-    sol.e_e = if credited > 0.0 { food / credited } else { 0.0 };
+
+    // From one run's course to the ensemble's mean (`dephase`).
+    sol.rates.item_drain_s = item_drain_s(cfg, &sol);
+    sol.clock_sd = dephase::clock_spread(&variance_at, sol.rates.item_drain_s);
+    let [wait, search, capture, delivery, ret, deposit, food_mean, m_v_mean] =
+        dephase::ensemble_means(
+            &sol.times,
+            [
+                &sol.occupancy[0][..],
+                &sol.occupancy[1],
+                &sol.occupancy[2],
+                &sol.occupancy[3],
+                &sol.occupancy[4],
+                &sol.occupancy[5],
+                &sol.food,
+                &sol.m_v,
+            ],
+            &sol.clock_sd,
+        );
+    let occupancy = [wait, search, capture, delivery, ret, deposit];
+    sol.occupancy_in_phase = std::mem::replace(&mut sol.occupancy, occupancy);
+    sol.food_in_phase = std::mem::replace(&mut sol.food, food_mean);
+    sol.m_v = m_v_mean;
+    // Eq. 10 of the ensemble: its mean F at the end over the items credited.
+    let food_end = sol.food.last().copied().unwrap_or(food);
+    sol.e_e = if credited > 0.0 {
+        food_end / credited
+    } else {
+        0.0
+    };
     sol
+}
+
+/// Seconds per item consumed while the swarm waits for F to fall to F_d:
+/// the swarm's cost plus that of the robots still out, averaged over the
+/// outputs where F >= F_d (all robots waiting if there are none).
+fn item_drain_s(cfg: &Config, sol: &Solution) -> f64 {
+    let n_total = cfg.n_robots as f64;
+    let draining: Vec<f64> = sol
+        .food
+        .iter()
+        .zip(&sol.occupancy[State::Wait.index()])
+        .filter(|(f, _)| **f >= cfg.desired_food)
+        .map(|(_, w)| n_total - w)
+        .collect();
+    let out = if draining.is_empty() {
+        0.0
+    } else {
+        draining.iter().sum::<f64>() / draining.len() as f64
+    };
+    let per_tick = cfg.swarm_cost_per_step + cfg.robot_cost_per_step * out;
+    cfg.food_energy / per_tick * cfg.control_period
 }
 
 /// E|Y| for Y ~ N(mean, sd^2) (the folded normal's mean).
@@ -497,13 +573,15 @@ mod tests {
     fn robots_are_conserved() {
         for policy in PolicyKind::ALL {
             let sol = solve(&Config::default(), policy, Options::default());
-            for j in 0..sol.times.len() {
-                let total: f64 = sol.occupancy.iter().map(|o| o[j]).sum();
-                assert!(
-                    (total - 15.0).abs() < 1e-6,
-                    "{policy} t = {}: {total}",
-                    sol.times[j]
-                );
+            for curves in [&sol.occupancy, &sol.occupancy_in_phase] {
+                for j in 0..sol.times.len() {
+                    let total: f64 = curves.iter().map(|o| o[j]).sum();
+                    assert!(
+                        (total - 15.0).abs() < 1e-6,
+                        "{policy} t = {}: {total}",
+                        sol.times[j]
+                    );
+                }
             }
         }
     }

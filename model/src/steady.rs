@@ -28,6 +28,8 @@ pub struct Steady {
     /// Trips started per second.
     pub departures: f64,
     pub searching: f64,
+    /// Searchers still crossing the nest on their way out.
+    pub exiting: f64,
     pub mobile: f64,
     /// Robots standing in the nest: Wait and Deposit.
     pub standing: f64,
@@ -46,10 +48,12 @@ impl Steady {
             .map(|s| time_in(*s))
             .sum();
         let search_time = time_in(State::Search);
+        let exit_time = trip.exiting.iter().sum::<f64>() * dt;
         let trip_time = trip.mean_length() * dt;
         let at = |d: f64| Steady {
             departures: d,
             searching: d * search_time,
+            exiting: d * exit_time,
             mobile: d * mobile_time,
             standing: n - d * mobile_time,
         };
@@ -57,8 +61,8 @@ impl Steady {
         // trips bring more than they cost.
         let surplus = |d: f64| {
             let s = at(d);
-            let avoid =
-                enc.rate(s.mobile, s.searching, s.standing) + enc.at_nest(d, 0.0, d, s.standing);
+            let avoid = enc.rate(s.mobile, s.searching, s.exiting, s.standing)
+                + enc.at_nest(d, 0.0, d, s.standing);
             d * trip.success() * cfg.food_energy
                 - cfg.robot_cost_per_step / dt * d * trip_time
                 - cfg.swarm_cost_per_step / dt
@@ -99,7 +103,7 @@ mod tests {
         let s = Steady::new(&cfg, &enc, &trip);
         let dt = cfg.control_period;
         let income = s.departures * trip.success() * cfg.food_energy;
-        let avoid = enc.rate(s.mobile, s.searching, s.standing)
+        let avoid = enc.rate(s.mobile, s.searching, s.exiting, s.standing)
             + enc.at_nest(s.departures, 0.0, s.departures, s.standing);
         let cost = cfg.robot_cost_per_step / dt * s.departures * trip.mean_length() * dt
             + cfg.swarm_cost_per_step / dt

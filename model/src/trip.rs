@@ -94,6 +94,9 @@ pub struct TripKernels {
     pub credit: Vec<f64>,
     /// Enters the nest (and reports its avoidances).
     pub nest_entry: Vec<f64>,
+    /// Still on the way out, inside the disc where no item can be seen
+    /// (a part of Search).
+    pub exiting: Vec<f64>,
 }
 
 impl TripKernels {
@@ -114,10 +117,12 @@ impl TripKernels {
 
         // Still searching at age a: exited at e and no sighting in (e, a].
         let mut searching = vec![0.0; len];
+        let mut exiting = vec![0.0; len];
         let mut left = 0.0;
         for (a, s) in searching.iter_mut().enumerate().take(k2 + 1) {
             // Out by age a and not yet sighting, or still on the way out.
             left += exit.p.get(a).copied().unwrap_or(0.0);
+            exiting[a] = (1.0 - left).max(0.0);
             let out_by: f64 = exit
                 .p
                 .iter()
@@ -201,6 +206,7 @@ impl TripKernels {
             to_wait,
             credit,
             nest_entry,
+            exiting,
         }
     }
 

@@ -87,6 +87,13 @@ pub struct Comparison {
     /// Per state: time-averaged |model - sim mean| / N_T. For "F": the
     /// time-averaged |F_model - F_sim| / F_sim after the first 120 s.
     pub errors: BTreeMap<&'static str, f64>,
+    /// The rate equations' own curves, one run's course with its clock at
+    /// the mean (`model` is these averaged over the runs' clock spread
+    /// `clock_sd_s`, `dephase`), and the same errors for them.
+    pub model_in_phase: ByState,
+    pub F_model_in_phase: Vec<f64>,
+    pub clock_sd_s: Vec<f64>,
+    pub errors_in_phase: BTreeMap<&'static str, f64>,
     /// The same rates for a swarm of N_T robots (`finite`), over as many
     /// sampled runs as simulated ones: mean curves and the same errors.
     pub finite_mean: ByState,
@@ -234,18 +241,23 @@ pub fn compare_solution(
     let mut model = ByState::new();
     let (mut mean, mut lo, mut hi) = (ByState::new(), ByState::new(), ByState::new());
     let mut errors = BTreeMap::new();
-    for s in State::ALL {
-        let est = pointwise(&sims, |r| &r.occupancy[s.index()]);
-        let m = solution.occupancy[s.index()].clone();
-        let err = m
-            .iter()
-            .zip(&est)
+    let (mut model_in_phase, mut errors_in_phase) = (ByState::new(), BTreeMap::new());
+    let occupancy_error = |m: &[f64], est: &[Estimate]| {
+        m.iter()
+            .zip(est)
             .map(|(x, e)| (x - e.mean).abs())
             .sum::<f64>()
             / m.len() as f64
-            / n_total;
-        errors.insert(s.name(), err);
+            / n_total
+    };
+    for s in State::ALL {
+        let est = pointwise(&sims, |r| &r.occupancy[s.index()]);
+        let m = solution.occupancy[s.index()].clone();
+        errors.insert(s.name(), occupancy_error(&m, &est));
         model.insert(s.name(), m);
+        let m = solution.occupancy_in_phase[s.index()].clone();
+        errors_in_phase.insert(s.name(), occupancy_error(&m, &est));
+        model_in_phase.insert(s.name(), m);
         mean.insert(s.name(), est.iter().map(|e| e.mean).collect());
         lo.insert(s.name(), est.iter().map(|e| e.ci95[0]).collect());
         hi.insert(s.name(), est.iter().map(|e| e.ci95[1]).collect());
@@ -254,6 +266,10 @@ pub fn compare_solution(
     errors.insert(
         "F",
         late_relative_error(&solution.times, &solution.food, &food),
+    );
+    errors_in_phase.insert(
+        "F",
+        late_relative_error(&solution.times, &solution.food_in_phase, &food),
     );
     let mut finite_mean = ByState::new();
     let mut errors_finite = BTreeMap::new();
@@ -304,6 +320,10 @@ pub fn compare_solution(
         m_v_final_model: solution.m_v_final,
         m_v_final_sim: per_run(|r| r.m_v_final),
         errors,
+        model_in_phase,
+        F_model_in_phase: solution.food_in_phase.clone(),
+        clock_sd_s: solution.clock_sd.clone(),
+        errors_in_phase,
         finite_mean,
         F_finite_mean: finite_food,
         V_f_finite: Estimate::of(&finite.iter().map(|r| r.v_f).collect::<Vec<_>>()),

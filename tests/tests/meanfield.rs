@@ -13,12 +13,15 @@
 //!
 //! The criteria are occupancy error <= 0.10 N_T in every state, F
 //! error <= 15 %, V_f inside the widened 99 % interval, and both signs.
-//! Two versions of the model are judged: the deterministic rate equations
-//! ("mean-field") and the same rates sampled for 15 robots ("finite").
+//! They are judged on the model's prediction of the ensemble mean
+//! ("mean-field": the rate equations' curves averaged over the runs' clock
+//! spread, `model::dephase`). Two more versions are checked where they
+//! explain it: the rate equations' own curves ("in phase", one run's
+//! course) and the same rates sampled for 15 robots ("finite").
 //! The tests below assert every criterion in every cell except the listed
-//! gaps (`OCCUPANCY_GAPS`, `V_F_GAPS`, and the sign of m_v at L = 4 m:
-//! docs/model.md §13.5); `known_gaps` asserts those and fails today. It is
-//! `#[ignore]`d so that the suite stays green, and runs with
+//! gaps (`FINITE_GAPS` and the sign of m_v at L = 4 m: docs/model.md
+//! §13.5); `known_gaps` asserts those and fails today. It is `#[ignore]`d
+//! so that the suite stays green, and runs with
 //! `cargo test --release -p swarm-tests --test meanfield -- --ignored`.
 
 use kernel::{Config, PolicyKind};
@@ -33,8 +36,8 @@ const FIRST_SEED: u64 = 1;
 const OCCUPANCY: f64 = 0.10;
 const FOOD: f64 = 0.15;
 /// The model tolerance that widens the ensemble's 99 % interval for V_f:
-/// the model's eq. 9 adds a Gaussian shot-noise spread to a deterministic
-/// curve, a closure good to about this fraction of V_f.
+/// the model's eq. 9 adds a Gaussian spread (the trips' success lottery)
+/// to a deterministic curve, a closure good to about this fraction of V_f.
 const V_F_TOLERANCE: f64 = 0.10;
 /// Significance for the sign checks.
 const ALPHA: f64 = 0.01;
@@ -86,39 +89,40 @@ fn welch_p(a: &model::validation::Estimate, b: &model::validation::Estimate) -> 
 /// Which occupancy error: (fixture, policy, version, state).
 type Key = (&'static str, &'static str, &'static str, &'static str);
 
-/// The occupancy errors above the threshold today (docs/model.md §13.5);
-/// `known_gaps` asserts them.
-const OCCUPANCY_GAPS: &[Key] = &[
-    ("paper-L4", "artm", "mean-field", "wait"),
-    ("paper-L4", "artm", "mean-field", "search"),
-    ("paper-L3", "rtsm", "mean-field", "wait"),
-    ("paper-L3", "rtsm", "mean-field", "search"),
-    ("paper-L3", "rtsm", "finite", "wait"),
-    ("paper-L3", "artm", "mean-field", "wait"),
-    ("paper-L3", "artm", "mean-field", "search"),
-];
+/// The finite-swarm errors above the threshold today (docs/model.md
+/// §13.5); `known_gaps` asserts them.
+const FINITE_GAPS: &[Key] = &[("paper-L3", "rtsm", "finite", "wait")];
+
+const STATES: [&str; 6] = ["wait", "search", "capture", "delivery", "return", "deposit"];
 
 /// Every (cell, version, state) occupancy error with its label.
-fn occupancy_errors() -> Vec<(Key, f64)> {
+fn occupancy_errors(which: &'static str) -> Vec<(Key, f64)> {
     let mut out = Vec::new();
     for c in cells() {
-        for (which, errors) in [
-            ("mean-field", &c.comparison.errors),
-            ("finite", &c.comparison.errors_finite),
-        ] {
-            for state in ["wait", "search", "capture", "delivery", "return", "deposit"] {
-                out.push(((c.fixture, c.policy.name(), which, state), errors[state]));
-            }
+        let errors = match which {
+            "mean-field" => &c.comparison.errors,
+            "in phase" => &c.comparison.errors_in_phase,
+            _ => &c.comparison.errors_finite,
+        };
+        for state in STATES {
+            out.push(((c.fixture, c.policy.name(), which, state), errors[state]));
         }
     }
     out
 }
 
 #[test]
-fn occupancy_within_threshold_outside_the_listed_gaps() {
-    // 4 cells x 2 versions x 6 states = 48 errors, 7 listed as gaps.
-    for (key, e) in occupancy_errors() {
-        if OCCUPANCY_GAPS.contains(&key) {
+fn occupancy_within_threshold() {
+    // The model's prediction: 4 cells x 6 states = 24 errors, no exception.
+    for (key, e) in occupancy_errors("mean-field") {
+        assert!(e <= OCCUPANCY, "{key:?}: error {e:.3} N_T > {OCCUPANCY}");
+    }
+}
+
+#[test]
+fn finite_swarm_occupancy_within_threshold_outside_the_listed_gaps() {
+    for (key, e) in occupancy_errors("finite") {
+        if FINITE_GAPS.contains(&key) {
             continue;
         }
         assert!(e <= OCCUPANCY, "{key:?}: error {e:.3} N_T > {OCCUPANCY}");
@@ -130,6 +134,7 @@ fn food_within_fifteen_percent_after_two_minutes() {
     for c in cells() {
         for (which, errors) in [
             ("mean-field", &c.comparison.errors),
+            ("in phase", &c.comparison.errors_in_phase),
             ("finite", &c.comparison.errors_finite),
         ] {
             let e = errors["F"];
@@ -144,19 +149,20 @@ fn food_within_fifteen_percent_after_two_minutes() {
 }
 
 #[test]
-fn finite_swarm_explains_part_of_the_wait_and_search_error() {
-    // The finite-N version of the same rates dephases as the ensemble does;
-    // its errors must be smaller than the deterministic equations' in every
-    // cell, or the finite-size explanation of docs/model.md §13 is wrong.
+fn dephasing_explains_the_in_phase_error() {
+    // The rate equations' own curves cycle where every run does; averaging
+    // them over the runs' clock spread must bring Wait and Search closer
+    // to the ensemble in every cell, or the phase-diffusion account of
+    // docs/model.md §13.4 is wrong.
     for c in cells() {
         for state in ["wait", "search"] {
-            let (det, fin) = (
+            let (phase, mean) = (
+                c.comparison.errors_in_phase[state],
                 c.comparison.errors[state],
-                c.comparison.errors_finite[state],
             );
             assert!(
-                fin < det,
-                "{} {} {state}: finite {fin:.3} not below mean-field {det:.3}",
+                mean < phase,
+                "{} {} {state}: dephased {mean:.3} not below in-phase {phase:.3}",
                 c.fixture,
                 c.policy
             );
@@ -164,20 +170,43 @@ fn finite_swarm_explains_part_of_the_wait_and_search_error() {
     }
 }
 
-/// Cells whose V_f misses the widened interval today.
-const V_F_GAPS: &[(&str, PolicyKind)] = &[("paper-L3", PolicyKind::Rtsm)];
+/// How far the dephased curves may lie from the mean of the finite swarm
+/// sampled with the same rates (time-averaged |difference| / N_T): about
+/// one robot.
+const DEPHASED_VS_FINITE: f64 = 0.07;
 
 #[test]
-fn v_f_inside_the_widened_interval_outside_the_listed_gaps() {
+fn dephased_curves_match_the_finite_swarm() {
+    // A check of the phase-diffusion derivation that does not involve the
+    // kernel: the same rates, sampled for 15 robots (200 samples), have an
+    // ensemble mean the dephased curves must follow in every state. Measured
+    // today: 0.019-0.053 N_T for Wait and Search; the in-phase curves are
+    // 0.029-0.282 N_T away.
+    for c in cells() {
+        let cmp = &c.comparison;
+        let n_total: f64 = STATES.iter().map(|s| cmp.model[*s][0]).sum();
+        for state in STATES {
+            let (m, f) = (&cmp.model[state], &cmp.finite_mean[state]);
+            let gap =
+                m.iter().zip(f).map(|(a, b)| (a - b).abs()).sum::<f64>() / m.len() as f64 / n_total;
+            assert!(
+                gap <= DEPHASED_VS_FINITE,
+                "{} {} {state}: dephased curve {gap:.3} N_T from the finite swarm",
+                c.fixture,
+                c.policy
+            );
+        }
+    }
+}
+
+#[test]
+fn v_f_inside_the_widened_interval() {
     for (fixture, policy) in [
         ("paper-L4", PolicyKind::Rtsm),
         ("paper-L4", PolicyKind::Artm),
         ("paper-L3", PolicyKind::Rtsm),
         ("paper-L3", PolicyKind::Artm),
     ] {
-        if V_F_GAPS.contains(&(fixture, policy)) {
-            continue;
-        }
         let c = cell(fixture, policy);
         let [lo, hi] = c.V_f_sim.ci99;
         let (lo, hi) = (lo * (1.0 - V_F_TOLERANCE), hi * (1.0 + V_F_TOLERANCE));
@@ -218,20 +247,9 @@ fn sign_of_the_v_f_difference() {
 #[ignore = "known gaps of the model, docs/model.md §13; fails today"]
 fn known_gaps() {
     let mut failures = Vec::new();
-    for (key, e) in occupancy_errors() {
-        if OCCUPANCY_GAPS.contains(&key) && e > OCCUPANCY {
+    for (key, e) in occupancy_errors("finite") {
+        if FINITE_GAPS.contains(&key) && e > OCCUPANCY {
             failures.push(format!("{key:?}: occupancy error {e:.3} N_T > {OCCUPANCY}"));
-        }
-    }
-    for &(fixture, policy) in V_F_GAPS {
-        let c = cell(fixture, policy);
-        let [lo, hi] = c.V_f_sim.ci99;
-        let (lo, hi) = (lo * (1.0 - V_F_TOLERANCE), hi * (1.0 + V_F_TOLERANCE));
-        if !(lo..=hi).contains(&c.V_f_model) {
-            failures.push(format!(
-                "{fixture} {policy} V_f: model {:.3} outside [{lo:.3}, {hi:.3}]",
-                c.V_f_model
-            ));
         }
     }
     // The sign of RTSM - ARTM in m_v, where the simulated difference is
