@@ -77,7 +77,8 @@ impl Encounters {
     /// cores of length d are exponential with mean mu = (C - n d) / n. A
     /// crossing is blocked where some standing robot is within d of its
     /// path: each robot blocks its core plus half of each gap, up to d/2 a
-    /// side. Returns (blocked fraction b, mean length of a blocked run).
+    /// side. Returns the blocked fraction b and the length-biased mean
+    /// length E[L^2] / E[L] of a blocked run (the run an arrival lands on).
     fn rim_crowd(&self, standing: f64) -> (f64, f64) {
         let n = standing.max(0.0);
         if n <= 0.0 {
@@ -89,23 +90,32 @@ impl Encounters {
         let closed = -(-core / mu).exp_m1(); // P(gap < d): the next robot's band touches
         let covered = core + mu * closed; // E[core + min(gap, d)]
         let blocked = (n * covered / rim).min(1.0);
-        // A run holds K robots, K geometric with P(K > k) = closed^k; it spans
-        // K cores, the K - 1 closed gaps inside it, and d/2 at each end.
-        let robots = 1.0 / (1.0 - closed).max(1e-9);
+        // A run holds K robots, K geometric on 1, 2, ... with
+        // P(K > k) = closed^k; it spans K cores, the K - 1 closed gaps inside
+        // it (mean length g), and d/2 at each end: L = a K + c with
+        // a = d + g, c = d - g.
+        let q = (1.0 - closed).max(1e-9);
+        let (k1, k2) = (1.0 / q, (2.0 - q) / (q * q)); // E[K], E[K^2]
         let inner_gap = if closed > 0.0 {
-            mu - core * (1.0 - closed) / closed
+            (mu - core * (1.0 - closed) / closed).max(0.0)
         } else {
             0.0
         };
-        let run = robots * core + (robots - 1.0) * inner_gap.max(0.0) + core;
-        (blocked, run)
+        let (a, c) = (core + inner_gap, core - inner_gap);
+        let mean = a * k1 + c;
+        let square = a * a * k2 + 2.0 * a * c * k1 + c * c;
+        (blocked, square / mean.max(1e-12))
     }
 
     /// Avoidances of one robot arriving at the rim with `standing` robots on
-    /// it: blocked with chance b ([`Encounters::rim_blocked`]), a robot
-    /// side-steps along the blocked run, one avoidance per side-step of
-    /// `v side_step_time`, until it clears the run's nearer end; the
-    /// length-biased distance to it is taken as half the mean run.
+    /// it: blocked with chance b, a robot side-steps along the blocked run,
+    /// one avoidance per side-step of `v side_step_time`, until it clears
+    /// an end of the run. Which end is set by the side of the first
+    /// blocker's centre its path passes (the side-step takes the allowed
+    /// heading nearest the goal, docs/model.md §4): a fair coin,
+    /// independent of where the run ends, so from a uniform point of a run
+    /// of length L it travels L/2 on average, and the run it lands on is
+    /// length-biased.
     pub fn per_arrival(&self, standing: f64) -> f64 {
         let (blocked, run) = self.rim_crowd(standing);
         blocked * (1.0 + 0.5 * run / self.side_step)

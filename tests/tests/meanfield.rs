@@ -18,9 +18,9 @@
 //! spread, `model::dephase`). Two more versions are checked where they
 //! explain it: the rate equations' own curves ("in phase", one run's
 //! course) and the same rates sampled for 15 robots ("finite").
-//! The tests below assert every criterion in every cell except the listed
-//! gaps (`FINITE_GAPS` and the sign of m_v at L = 4 m: docs/model.md
-//! §13.5); `known_gaps` asserts those and fails today. It is `#[ignore]`d
+//! The tests below assert every criterion in every cell except the sign of
+//! m_v at L = 4 m (docs/model.md §13.5); `known_gaps` asserts it and fails
+//! today. It is `#[ignore]`d
 //! so that the suite stays green, and runs with
 //! `cargo test --release -p swarm-tests --test meanfield -- --ignored`.
 
@@ -89,10 +89,6 @@ fn welch_p(a: &model::validation::Estimate, b: &model::validation::Estimate) -> 
 /// Which occupancy error: (fixture, policy, version, state).
 type Key = (&'static str, &'static str, &'static str, &'static str);
 
-/// The finite-swarm errors above the threshold today (docs/model.md
-/// §13.5); `known_gaps` asserts them.
-const FINITE_GAPS: &[Key] = &[("paper-L3", "rtsm", "finite", "wait")];
-
 const STATES: [&str; 6] = ["wait", "search", "capture", "delivery", "return", "deposit"];
 
 /// Every (cell, version, state) occupancy error with its label.
@@ -120,11 +116,8 @@ fn occupancy_within_threshold() {
 }
 
 #[test]
-fn finite_swarm_occupancy_within_threshold_outside_the_listed_gaps() {
+fn finite_swarm_occupancy_within_threshold() {
     for (key, e) in occupancy_errors("finite") {
-        if FINITE_GAPS.contains(&key) {
-            continue;
-        }
         assert!(e <= OCCUPANCY, "{key:?}: error {e:.3} N_T > {OCCUPANCY}");
     }
 }
@@ -247,11 +240,6 @@ fn sign_of_the_v_f_difference() {
 #[ignore = "known gaps of the model, docs/model.md §13; fails today"]
 fn known_gaps() {
     let mut failures = Vec::new();
-    for (key, e) in occupancy_errors("finite") {
-        if FINITE_GAPS.contains(&key) && e > OCCUPANCY {
-            failures.push(format!("{key:?}: occupancy error {e:.3} N_T > {OCCUPANCY}"));
-        }
-    }
     // The sign of RTSM - ARTM in m_v, where the simulated difference is
     // significant (Welch, p < ALPHA).
     for fixture in ["paper-L4", "paper-L3"] {
