@@ -91,9 +91,10 @@ pub fn table(label: &str, c: &Comparison, solve_ms: f64) -> String {
         format!("{:.3} [99 % CI {:.3}, {:.3}]", e.mean, e.ci99[0], e.ci99[1])
     };
     out += &format!(
-        "V_f   model {:.3}, finite N {:.3}, simulated {}\n",
+        "V_f   model {:.3} (finite N, {} samples; mean-field closure {:.3}), simulated {}\n",
         c.V_f_model,
-        c.V_f_finite.mean,
+        c.V_f_finite.n,
+        c.V_f_mean_field,
         ci(&c.V_f_sim)
     );
     out += &format!(
@@ -117,7 +118,8 @@ pub fn table(label: &str, c: &Comparison, solve_ms: f64) -> String {
     );
     out += &format!(
         "rates: sighting {:.4}/s roaming ({:.4}/s over the first minute out), trip success {:.3}, mean trip {:.1} s, \
-         exit {:.1} s, delivery {:.1} s, homing {:.1} s (rim delay {:.2} s), {} fixed-point iterations\n",
+         exit {:.1} s, delivery {:.1} s, homing {:.1} s (sliding at the rim {:.2} s; {:.1} % trapped there for {:.1} s), \
+         {} fixed-point iterations\n",
         r.find_rate_uniform,
         r.find_rate,
         r.trip_success,
@@ -126,6 +128,8 @@ pub fn table(label: &str, c: &Comparison, solve_ms: f64) -> String {
         r.delivery_s,
         r.homing_s,
         r.arrival_delay_s,
+        100.0 * r.trapped_share,
+        r.trap_s,
         r.iterations
     );
     out

@@ -13,6 +13,46 @@
 use crate::geometry::TravelLaws;
 use kernel::Config;
 
+/// A function of the crowd on the rim tabulated on a fine grid of crowd
+/// sizes and read by linear interpolation: the solver asks for it at every
+/// tick, and each exact value is a quadrature.
+#[derive(Clone, Debug, Default)]
+struct Table {
+    step: f64,
+    values: Vec<f64>,
+}
+
+impl Table {
+    /// Values per robot of crowd: the interpolation error of a smooth
+    /// function on this grid is far below the model's accuracy (tested).
+    const PER_ROBOT: usize = 16;
+
+    fn new(max: f64, f: impl Fn(f64) -> f64) -> Self {
+        let step = 1.0 / Self::PER_ROBOT as f64;
+        let len = (max / step).ceil() as usize + 2;
+        Self {
+            step,
+            values: (0..len).map(|i| f(i as f64 * step)).collect(),
+        }
+    }
+
+    fn at(&self, x: f64) -> f64 {
+        let u = (x.max(0.0) / self.step).min((self.values.len() - 1) as f64);
+        let i = (u.floor() as usize).min(self.values.len() - 2);
+        let w = u - i as f64;
+        self.values[i] * (1.0 - w) + self.values[i + 1] * w
+    }
+}
+
+/// Where arrivals at the rim end up (`Encounters::rim_crowd`).
+#[derive(Clone, Copy, Debug, Default)]
+struct RimCrowd {
+    /// Share of arrivals trapped between a closed pair.
+    trapped: f64,
+    /// Share blocked that side-step past.
+    sliding: f64,
+}
+
 #[derive(Clone, Debug)]
 pub struct Encounters {
     /// Encounter rate of one pair of mobile robots (1/s); each encounter
@@ -32,6 +72,14 @@ pub struct Encounters {
     /// Band width 2d (m) and the sideways gain of one side-step (m).
     width: f64,
     side_step: f64,
+    /// Seconds per avoidance of a trapped arrival.
+    trap_period: f64,
+    /// Distance within which a neighbour shapes a robot's headings (m).
+    aware: f64,
+    /// The blocked and the trapped share by crowd size, up to the most
+    /// robots a rim holds.
+    blocked: Table,
+    pockets: Table,
     n_total: f64,
 }
 
@@ -41,7 +89,7 @@ impl Encounters {
         let v = cfg.robot_speed;
         let nest_area = std::f64::consts::PI * cfg.nest_radius * cfg.nest_radius;
         let rim = std::f64::consts::TAU * cfg.nest_radius;
-        Self {
+        let mut enc = Self {
             mobile_pair: width * 4.0 * v / std::f64::consts::PI / laws.robot_area,
             nest_pair: width * 4.0 * v / std::f64::consts::PI / nest_area,
             search_standing: width * v / laws.robot_area,
@@ -50,8 +98,17 @@ impl Encounters {
             rim_density: 1.0 / rim,
             width,
             side_step: cfg.robot_speed * cfg.side_step_time,
+            trap_period: cfg.side_step_time * (1.0 + cfg.heading_margin.sin()),
+            aware: cfg.sensing_reach() + cfg.obstacle_awareness,
+            blocked: Table::default(),
+            pockets: Table::default(),
             n_total: cfg.n_robots as f64,
-        }
+        };
+        // At most C / d robots fit on the rim; no more than N_T stand there.
+        let most = (rim / cfg.sensing_reach()).min(enc.n_total);
+        enc.blocked = Table::new(most, |n| enc.blocked_exact(n));
+        enc.pockets = Table::new(most, |n| enc.trapped_exact(n));
+        enc
     }
 
     /// Avoidances per second among `mobile` robots, of which `searching`
@@ -73,58 +130,102 @@ impl Encounters {
 
     /// The standing crowd on the rim as hard rods (a Tonks gas): `n` robots
     /// at random on the circle of length C = 2 pi R, no two centres closer
-    /// than d (they avoided each other while arriving), so the gaps between
-    /// cores of length d are exponential with mean mu = (C - n d) / n. A
-    /// crossing is blocked where some standing robot is within d of its
-    /// path: each robot blocks its core plus half of each gap, up to d/2 a
-    /// side. Returns the blocked fraction b and the length-biased mean
-    /// length E[L^2] / E[L] of a blocked run (the run an arrival lands on).
-    fn rim_crowd(&self, standing: f64) -> (f64, f64) {
+    /// than d (they avoided each other while arriving), so the spacing of
+    /// neighbours is s = d + g with g exponential of mean
+    /// mu = (C - n d) / n. A path across the rim is blocked where it passes
+    /// within d of a centre; the blocked share is `n E[min(s, 2d)] / C`.
+    /// What a blocked arrival does depends on where (docs/model.md §13.2):
+    /// - Between the centres of a *closed* pair (s < 2d: no path through),
+    ///   it meets the nearer one, A, at lateral offset x from it. If the
+    ///   other, B, is then beyond the awareness range a = d + awareness,
+    ///   only A shapes the side-step, which turns it into the pocket
+    ///   towards B; from then on it bounces between the two, **trapped**
+    ///   until one of them leaves. If B is already within a, the allowed
+    ///   headings point away from both and the side-step takes it over A
+    ///   and out of the pocket. B at (s - x, sqrt(d^2 - x^2)) from A is
+    ///   beyond a for x < x* = (s^2 + d^2 - a^2) / (2s), so a pocket traps
+    ///   over 2 x* = s - (a^2 - d^2) / s of its width.
+    /// - Anywhere else it side-steps past and goes in ("sliding").
+    fn rim_crowd(&self, standing: f64) -> RimCrowd {
+        // Tabulated once (`Encounters::new`): the solver asks at every tick.
         let n = standing.max(0.0);
+        let blocked = self.blocked.at(n);
+        let trapped = self.pockets.at(n).min(blocked);
+        RimCrowd {
+            trapped,
+            sliding: blocked - trapped,
+        }
+    }
+
+    /// The blocked share `n E[min(s, 2d)] / C = n (d + mu P(g < d)) / C`.
+    fn blocked_exact(&self, n: f64) -> f64 {
         if n <= 0.0 {
-            return (0.0, 0.0);
+            return 0.0;
         }
         let rim = 1.0 / self.rim_density;
-        let core = 0.5 * self.width;
-        let mu = ((rim - n * core) / n).max(1e-9);
-        let closed = -(-core / mu).exp_m1(); // P(gap < d): the next robot's band touches
-        let covered = core + mu * closed; // E[core + min(gap, d)]
-        let blocked = (n * covered / rim).min(1.0);
-        // A run holds K robots, K geometric on 1, 2, ... with
-        // P(K > k) = closed^k; it spans K cores, the K - 1 closed gaps inside
-        // it (mean length g), and d/2 at each end: L = a K + c with
-        // a = d + g, c = d - g.
-        let q = (1.0 - closed).max(1e-9);
-        let (k1, k2) = (1.0 / q, (2.0 - q) / (q * q)); // E[K], E[K^2]
-        let inner_gap = if closed > 0.0 {
-            (mu - core * (1.0 - closed) / closed).max(0.0)
-        } else {
-            0.0
-        };
-        let (a, c) = (core + inner_gap, core - inner_gap);
-        let mean = a * k1 + c;
-        let square = a * a * k2 + 2.0 * a * c * k1 + c * c;
-        (blocked, square / mean.max(1e-12))
+        let d = 0.5 * self.width;
+        let mu = ((rim - n * d) / n).max(1e-9);
+        (n * (d - mu * (-d / mu).exp_m1()) / rim).min(1.0)
+    }
+
+    /// The trapped share `n E[2 x*(s); g < d] / C` of [`Self::rim_crowd`],
+    /// by the midpoint rule over g in [0, d).
+    fn trapped_exact(&self, n: f64) -> f64 {
+        if n <= 0.0 {
+            return 0.0;
+        }
+        let rim = 1.0 / self.rim_density;
+        let d = 0.5 * self.width;
+        let mu = ((rim - n * d) / n).max(1e-9);
+        let excess = self.aware * self.aware - d * d;
+        let nodes = 32;
+        let h = d / nodes as f64;
+        let pocket: f64 = (0..nodes)
+            .map(|i| {
+                let g = (i as f64 + 0.5) * h;
+                let s = d + g;
+                (s - excess / s).max(0.0) * (-g / mu).exp() / mu * h
+            })
+            .sum();
+        (n * pocket / rim).min(1.0)
+    }
+
+    /// Avoidances (one per side-step of `v side_step_time`, taken straight
+    /// across) of an arrival that is blocked but not trapped, taken as for
+    /// the outer half band of a robot: from a uniform point of it there is
+    /// u ~ U(0, d) to go, so E[ceil(u / step)] = sum_{k >= 0} (1 - k step / d)^+.
+    fn slide_steps(&self) -> f64 {
+        let x = 0.5 * self.width / self.side_step;
+        (0..=x.floor() as usize)
+            .map(|k| (1.0 - k as f64 / x).max(0.0))
+            .sum()
     }
 
     /// Avoidances of one robot arriving at the rim with `standing` robots on
-    /// it: blocked with chance b, a robot side-steps along the blocked run,
-    /// one avoidance per side-step of `v side_step_time`, until it clears
-    /// an end of the run. Which end is set by the side of the first
-    /// blocker's centre its path passes (the side-step takes the allowed
-    /// heading nearest the goal, docs/model.md §4): a fair coin,
-    /// independent of where the run ends, so from a uniform point of a run
-    /// of length L it travels L/2 on average, and the run it lands on is
-    /// length-biased.
+    /// it, not counting the trapped ones' (those depend on how long they
+    /// stay, [`Encounters::trapped_share`]).
     pub fn per_arrival(&self, standing: f64) -> f64 {
-        let (blocked, run) = self.rim_crowd(standing);
-        blocked * (1.0 + 0.5 * run / self.side_step)
+        self.rim_crowd(standing).sliding * self.slide_steps()
+    }
+
+    /// The chance that an arrival at the rim is trapped between two
+    /// standing robots until one of them leaves.
+    pub fn trapped_share(&self, standing: f64) -> f64 {
+        self.rim_crowd(standing).trapped
+    }
+
+    /// Avoidances per second of one trapped robot: one per side-step, plus
+    /// the way back to the goal line, which the side-step left at the
+    /// heading margin: a period of side_step_time (1 + sin(margin)).
+    pub fn trapped_rate(&self) -> f64 {
+        1.0 / self.trap_period
     }
 
     /// The chance that a robot crossing the rim meets a standing robot
     /// within reach of its path.
     pub fn rim_blocked(&self, standing: f64) -> f64 {
-        self.rim_crowd(standing).0
+        let c = self.rim_crowd(standing);
+        c.trapped + c.sliding
     }
 
     /// The chance that a robot leaving through the rim is sent back across
@@ -149,10 +250,77 @@ impl Encounters {
     }
 
     /// Avoidances of robots leaving the nest (`from_rim` and `from_start`
-    /// of them) and arriving at it, with `standing` robots in the nest.
+    /// of them) and arriving at its rim, with `standing` robots on the rim
+    /// (the trapped arrivals' are [`Encounters::trapped_rate`] per second).
     pub fn at_nest(&self, from_rim: f64, from_start: f64, arriving: f64, standing: f64) -> f64 {
         self.per_rim_departure(standing) * from_rim
             + self.exit_start * from_start * standing
             + self.per_arrival(standing) * arriving
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn encounters(awareness: f64) -> Encounters {
+        let cfg = Config {
+            obstacle_awareness: awareness,
+            ..Config::default()
+        };
+        Encounters::new(&cfg, &TravelLaws::new(&cfg))
+    }
+
+    /// With no awareness band every arrival between the centres of a
+    /// closed pair is trapped: the share is n E[s; g < d] / C in closed
+    /// form, E[s; g < d] = d P(g < d) + mu P(g < d) - d P(g >= d).
+    #[test]
+    fn without_awareness_every_pocket_traps() {
+        let enc = encounters(0.0);
+        let (rim, d) = (1.0 / enc.rim_density, 0.5 * enc.width);
+        for n in [2.0, 5.0, 8.0, 12.0] {
+            let mu: f64 = (rim - n * d) / n;
+            let open = (-d / mu).exp();
+            let closed_form = n * (d * (1.0 - open) + mu * (1.0 - open) - d * open) / rim;
+            let exact = enc.trapped_exact(n);
+            assert!(
+                (exact - closed_form).abs() < 1e-4 * closed_form,
+                "n {n}: {exact} vs {closed_form}"
+            );
+            // The table the solver reads agrees to well below that.
+            assert!((enc.rim_crowd(n).trapped - exact).abs() < 1e-6);
+            let c = enc.rim_crowd(n);
+            assert!((c.trapped + c.sliding - enc.blocked_exact(n)).abs() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn awareness_lets_part_of_each_pocket_out() {
+        let (none, paper) = (encounters(0.0), encounters(0.05));
+        for n in [3.0, 8.0, 12.0] {
+            let (a, b) = (none.rim_crowd(n), paper.rim_crowd(n));
+            // The blocked share is geometry alone; the band only moves
+            // arrivals from trapped to sliding.
+            assert!((a.trapped + a.sliding - b.trapped - b.sliding).abs() < 1e-12);
+            assert!(b.trapped < a.trapped && b.trapped > 0.0);
+        }
+        assert_eq!(paper.rim_crowd(0.0).trapped, 0.0);
+    }
+
+    #[test]
+    fn the_table_interpolates_the_quadrature() {
+        let enc = encounters(0.05);
+        // Off the grid points, over every crowd the rim can hold (N_T = 15).
+        for i in 0..=298 {
+            let n = i as f64 * 0.0503;
+            let (table, exact) = (enc.rim_crowd(n).trapped, enc.trapped_exact(n));
+            assert!((table - exact).abs() < 2e-5, "n {n}: {table} vs {exact}");
+            let c = enc.rim_crowd(n);
+            let blocked = enc.blocked_exact(n);
+            assert!(
+                (c.trapped + c.sliding - blocked).abs() < 2e-5,
+                "n {n}: blocked"
+            );
+        }
     }
 }

@@ -32,6 +32,7 @@ struct Streams {
     trips: ChaCha8Rng,
     avoidances: ChaCha8Rng,
     thresholds: ChaCha8Rng,
+    traps: ChaCha8Rng,
 }
 
 impl Streams {
@@ -47,6 +48,7 @@ impl Streams {
             trips: stream(3),
             avoidances: stream(4),
             thresholds: stream(5),
+            traps: stream(6),
         }
     }
 }
@@ -79,6 +81,24 @@ impl Draw {
     }
 }
 
+/// A scheduled step of a robot's trip.
+#[derive(Clone, Copy, Debug)]
+enum Step {
+    /// Starts a leg in this state.
+    To(State),
+    /// Reaches the rim, where the crowd may trap it.
+    AtRim,
+    /// Enters the nest (back from the rim, or freed from a trap).
+    Arrive,
+}
+
+/// An arrival trapped at the rim between two standing robots, until one
+/// of them leaves.
+struct Trapped {
+    robot: usize,
+    beside: [usize; 2],
+}
+
 /// One robot of a finite run.
 struct Robot {
     n: u32,
@@ -109,12 +129,15 @@ pub struct Setup {
     homing: Draw,
     /// P(no sighting in the first tau ticks out), up to T2.
     unseen: Vec<f64>,
+    /// Whether the crowd on the rim traps arrivals (`Options::congestion`).
+    congestion: bool,
 }
 
 impl Setup {
     /// The legs of `cfg` with the rates `fb` (the deterministic solution's
-    /// self-consistent ones, so both versions share them).
-    pub fn new(cfg: &Config, fb: Feedback) -> Self {
+    /// self-consistent ones, so both versions share them), the rim trapping
+    /// arrivals if `congestion`.
+    pub fn new(cfg: &Config, fb: Feedback, congestion: bool) -> Self {
         let laws = TravelLaws::new(cfg);
         let legs = TripLegs::new(cfg, &laws, fb);
         Self {
@@ -125,8 +148,27 @@ impl Setup {
             homing: Draw::new(&legs.homing),
             unseen: legs.search.survival(legs.timeout),
             legs,
+            congestion,
         }
     }
+}
+
+/// Where robot `i`, entering the nest at tick `k`, goes: with an item to
+/// Deposit (and to Wait `deposit` ticks later, scheduled here),
+/// empty-handed to Wait.
+fn arrival(
+    i: usize,
+    robot: &Robot,
+    deposit: usize,
+    k: usize,
+    calendar: &mut [Vec<(usize, Step)>],
+) -> State {
+    if robot.state == State::Return {
+        return State::Wait;
+    }
+    let at = (k + deposit.max(1)).min(calendar.len() - 1);
+    calendar[at].push((i, Step::To(State::Wait)));
+    State::Deposit
 }
 
 /// Runs the finite model once with `seed`.
@@ -139,6 +181,7 @@ pub fn run(cfg: &Config, policy: PolicyKind, setup: &Setup, stride: usize, seed:
         delivery,
         homing,
         unseen,
+        congestion,
     } = setup;
     let mut rng = Streams::new(seed);
 
@@ -165,7 +208,8 @@ pub fn run(cfg: &Config, policy: PolicyKind, setup: &Setup, stride: usize, seed:
     // Scheduled state changes by tick: (robot, new state).
     let horizon =
         steps + legs.timeout + legs.delivery.p.len() + legs.homing.p.len() + legs.deposit + 2;
-    let mut calendar: Vec<Vec<(usize, State)>> = vec![Vec::new(); horizon + 1];
+    let mut calendar: Vec<Vec<(usize, Step)>> = vec![Vec::new(); horizon + 1];
+    let mut trapped: Vec<Trapped> = Vec::new();
     let mut counts = [0usize; 6];
     counts[State::Wait.index()] = n_total;
     // Searchers still crossing the nest, and the ticks their exits end.
@@ -192,18 +236,50 @@ pub fn run(cfg: &Config, policy: PolicyKind, setup: &Setup, stride: usize, seed:
             .filter(|s| s.is_mobile())
             .map(|s| counts[s.index()])
             .sum();
-        let standing = counts[State::Wait.index()] + counts[State::Deposit.index()];
+        // The crowd on the rim: robots back from a trip, waiting or
+        // depositing (those still on the start lattice stand inside).
+        let on_rim =
+            |r: &Robot| (r.state == State::Wait && !r.first_trip) || r.state == State::Deposit;
+        let standing = robots.iter().filter(|r| on_rim(r)).count();
         let searching = counts[State::Search.index()];
+        let trapped_now = trapped.len();
 
-        // Scheduled changes during (t_{k-1}, t_k].
-        let mut arrivals = 0usize;
-        for (i, to) in std::mem::take(&mut calendar[k]) {
+        // Scheduled steps during (t_{k-1}, t_k].
+        let (mut contacts, mut arrivals) = (0usize, 0usize);
+        for (i, step) in std::mem::take(&mut calendar[k]) {
+            let to = match step {
+                Step::To(to) => to,
+                Step::AtRim => {
+                    contacts += 1;
+                    let p = if *congestion {
+                        enc.trapped_share(standing as f64)
+                    } else {
+                        0.0
+                    };
+                    if rng.traps.random::<f64>() < p {
+                        // Beside two of the standing robots, at random.
+                        let crowd: Vec<usize> =
+                            (0..n_total).filter(|&j| on_rim(&robots[j])).collect();
+                        if crowd.len() >= 2 {
+                            let a = rng.traps.random_range(0..crowd.len());
+                            let b = (a + rng.traps.random_range(1..crowd.len())) % crowd.len();
+                            trapped.push(Trapped {
+                                robot: i,
+                                beside: [crowd[a], crowd[b]],
+                            });
+                            continue;
+                        }
+                    }
+                    arrival(i, &robots[i], legs.deposit, k, &mut calendar)
+                }
+                Step::Arrive => arrival(i, &robots[i], legs.deposit, k, &mut calendar),
+            };
             let r = &mut robots[i];
-            counts[r.state.index()] -= 1;
-            counts[to.index()] += 1;
             if to == State::Deposit || (to == State::Wait && r.state == State::Return) {
                 arrivals += 1;
             }
+            counts[r.state.index()] -= 1;
+            counts[to.index()] += 1;
             if to == State::Wait {
                 if r.state == State::Deposit {
                     food += 1.0;
@@ -215,17 +291,18 @@ pub fn run(cfg: &Config, policy: PolicyKind, setup: &Setup, stride: usize, seed:
         }
 
         // Costs and avoidances, with the rates of `encounter`.
+        let en_route = mobile - trapped_now;
         let expected = cfg.control_period
-            * enc.rate(
-                mobile as f64,
+            * (enc.rate(
+                en_route as f64,
                 searching as f64,
                 exiting as f64,
                 standing as f64,
-            )
+            ) + enc.trapped_rate() * trapped_now as f64)
             + enc.at_nest(
                 last_departures.0 as f64,
                 last_departures.1 as f64,
-                arrivals as f64,
+                contacts as f64,
                 standing as f64,
             );
         let avoid = if expected > 0.0 {
@@ -285,25 +362,32 @@ pub fn run(cfg: &Config, policy: PolicyKind, setup: &Setup, stride: usize, seed:
                 // The first tick out whose survival falls below a uniform draw.
                 let u: f64 = rng.trips.random();
                 let sighting = exit + unseen.partition_point(|s| *s >= u);
-                let plan: Vec<(usize, State)> = if sighting <= legs.timeout {
+                let plan: Vec<(usize, Step)> = if sighting <= legs.timeout {
                     let delivered = sighting + legs.capture;
                     let home = delivered + delivery.sample(&mut rng.trips);
-                    let mut plan = Vec::with_capacity(4);
+                    let mut plan = Vec::with_capacity(3);
                     if legs.capture > 0 {
-                        plan.push((sighting, State::Capture));
+                        plan.push((sighting, Step::To(State::Capture)));
                     }
-                    plan.push((delivered, State::Delivery));
-                    plan.push((home, State::Deposit));
-                    plan.push((home + legs.deposit, State::Wait));
+                    plan.push((delivered, Step::To(State::Delivery)));
+                    plan.push((home, Step::AtRim));
                     plan
                 } else {
                     let home = legs.timeout + homing.sample(&mut rng.trips);
-                    vec![(legs.timeout, State::Return), (home, State::Wait)]
+                    vec![(legs.timeout, Step::To(State::Return)), (home, Step::AtRim)]
                 };
                 counts[State::Wait.index()] -= 1;
                 counts[State::Search.index()] += 1;
                 r.state = State::Search;
                 r.first_trip = false;
+                // The robots it held at the rim go in next tick.
+                trapped.retain(|t| {
+                    let held = t.beside.contains(&i);
+                    if held {
+                        calendar[(k + 1).min(horizon)].push((t.robot, Step::Arrive));
+                    }
+                    !held
+                });
                 for (age, to) in plan {
                     // Zero-length legs collapse onto the next tick.
                     calendar[(k + age.max(1)).min(horizon)].push((i, to));
@@ -353,7 +437,7 @@ mod tests {
         let cfg = Config::default();
         for policy in PolicyKind::ALL {
             let sol = solve(&cfg, policy, Options::default());
-            let setup = Setup::new(&cfg, sol.feedback);
+            let setup = Setup::new(&cfg, sol.feedback, true);
             let a = run(&cfg, policy, &setup, 10, 7);
             let b = run(&cfg, policy, &setup, 10, 7);
             assert_eq!(a.food, b.food);

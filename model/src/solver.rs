@@ -75,8 +75,13 @@ pub struct Rates {
     /// near the nest).
     pub find_rate_uniform: f64,
     pub find_rate: f64,
-    /// Mean extra time of an arrival at the rim (s), self-consistent.
+    /// Mean side-stepping of an arrival that slides past the crowd on the
+    /// rim (s), self-consistent.
     pub arrival_delay_s: f64,
+    /// Share of arrivals trapped at the rim, and their mean stay (s), in
+    /// the steady state (`steady`).
+    pub trapped_share: f64,
+    pub trap_s: f64,
     /// Fixed-point iterations it took.
     pub iterations: usize,
     /// Chance that a trip brings an item home.
@@ -124,31 +129,31 @@ pub struct Solution {
     pub feedback: Feedback,
     /// The steady state they are consistent with (`steady`).
     pub steady: Steady,
+    /// The options it was solved with.
+    pub options: Options,
 }
 
 /// The quantities the equations read back from the departures so far,
 /// as channels of one [`Future`].
-const CHANNELS: usize = 7;
-const TO_WAIT: usize = 0;
-const CREDIT: usize = 1;
-const ENTRIES: usize = 2;
-const SEARCHING: usize = 3;
-const DEPOSITING: usize = 4;
-/// Search, Capture, Delivery, Return: the robots that move and avoid.
-const MOBILE: usize = 5;
+const CHANNELS: usize = 5;
+/// Reaching the rim with an item, and empty-handed.
+const LOADED_AT_RIM: usize = 0;
+const EMPTY_AT_RIM: usize = 1;
+const SEARCHING: usize = 2;
+/// Search, Capture, Delivery, Return on their legs: the robots that move
+/// and avoid.
+const MOBILE: usize = 3;
 /// Searchers still crossing the nest on their way out.
-const EXITING: usize = 6;
+const EXITING: usize = 4;
 
 /// A trip's kernels as [`Future`] channels.
 fn packed(k: &TripKernels) -> Vec<[f64; CHANNELS]> {
     (0..k.len())
         .map(|a| {
             let mut row = [0.0; CHANNELS];
-            row[TO_WAIT] = k.to_wait[a];
-            row[CREDIT] = k.credit[a];
-            row[ENTRIES] = k.nest_entry[a];
+            row[LOADED_AT_RIM] = k.loaded_at_rim[a];
+            row[EMPTY_AT_RIM] = k.empty_at_rim[a];
             row[SEARCHING] = k.occupancy[State::Search.index()][a];
-            row[DEPOSITING] = k.occupancy[State::Deposit.index()][a];
             row[EXITING] = k.exiting[a];
             row[MOBILE] = State::ALL
                 .iter()
@@ -252,6 +257,9 @@ pub fn solve(cfg: &Config, policy: PolicyKind, opts: Options) -> Solution {
     }
     let mut sol = integrate(cfg, policy, opts, &laws, fb);
     sol.rates.iterations = iterations;
+    // A trapped robot waits for one of the two beside it to leave, each at
+    // rate D / N_w.
+    sol.rates.trap_s = steady.waiting / (2.0 * steady.departures).max(1e-12);
     sol.steady = steady;
     sol
 }
@@ -317,10 +325,13 @@ fn integrate(
         m_v_final: 0.0,
         feedback: fb,
         steady: Steady::default(),
+        options: opts,
         rates: Rates {
             find_rate_uniform: harvest::uniform_rate(cfg, laws),
             find_rate: legs.search.mean_rate(60.0, dt),
             arrival_delay_s: enc.per_arrival(fb.standing) * cfg.side_step_time,
+            trapped_share: enc.trapped_share(fb.standing),
+            trap_s: 0.0,
             iterations: 1,
             trip_success: from_rim.success(),
             mean_trip_s: from_rim.mean_length() * dt,
@@ -340,29 +351,68 @@ fn integrate(
     let (mut m_window, mut unreported, mut avoidances, mut credited) = (0.0, 0.0, 0.0, 0.0);
     let mut deviation = 0.0;
     let trip_ticks = from_rim.mean_length().round() as usize;
-    let mut recent = 0.0;
+    let (mut recent, mut credits) = (0.0, vec![0.0; steps + 1]);
     let nodes = crate::noise::normal_nodes(16, 4.0);
     // Each credit ends a trip that brought an item with chance s.
     let (success, mut credit_variance) = (from_rim.success(), 0.0);
     let mut variance_at = Vec::with_capacity(outputs);
+    // The rim: arrivals trapped there (with and without an item), and the
+    // robots depositing, by tick of arrival mod the deposit time.
+    let (mut trapped_loaded, mut trapped_empty) = (0.0, 0.0);
+    let mut depositing = vec![0.0; legs.deposit.max(1)];
 
     for k in 1..=steps {
         // (t_{k-1}, t_k]: costs, avoidances, arrivals, credits.
         let (before, now_) = (future.at(k - 1), future.at(k));
-        let standing = n_wait + before[DEPOSITING];
-        let arriving = now_[ENTRIES];
+        // The crowd on the rim: robots back from a trip, waiting or
+        // depositing (those still on the start lattice stand inside).
+        let lattice: f64 = pool.start.iter().sum();
+        let waiting_on_rim = (n_wait - lattice).max(0.0);
+        let standing = waiting_on_rim + depositing.iter().sum::<f64>();
+        let trapped = trapped_loaded + trapped_empty;
+        let contacts = now_[LOADED_AT_RIM] + now_[EMPTY_AT_RIM];
         let avoid = dt * enc.rate(before[MOBILE], before[SEARCHING], before[EXITING], standing)
-            + enc.at_nest(last.rim, last.start, arriving, standing);
+            + enc.at_nest(last.rim, last.start, contacts, standing)
+            + dt * enc.trapped_rate() * trapped;
+
+        // The rim traps a share of the arrivals; a trapped robot is freed
+        // when one of the two waiting robots beside it leaves, each at the
+        // waiting robots' rate of leaving (last tick's departures from the
+        // rim over the robots that waited there).
+        let p_trap = if opts.congestion {
+            enc.trapped_share(standing)
+        } else {
+            0.0
+        };
+        let freed = if last.rim > 0.0 {
+            (2.0 * last.rim / (waiting_on_rim + last.rim)).min(1.0)
+        } else {
+            0.0
+        };
+        let (free_loaded, free_empty) = (trapped_loaded * freed, trapped_empty * freed);
+        trapped_loaded += p_trap * now_[LOADED_AT_RIM] - free_loaded;
+        trapped_empty += p_trap * now_[EMPTY_AT_RIM] - free_empty;
+        let to_deposit = (1.0 - p_trap) * now_[LOADED_AT_RIM] + free_loaded;
+        let empty_home = (1.0 - p_trap) * now_[EMPTY_AT_RIM] + free_empty;
+        // A robot that reached the nest at t_k is credited deposit_time later.
+        let credit = if legs.deposit == 0 {
+            to_deposit
+        } else {
+            let slot = k % legs.deposit;
+            std::mem::replace(&mut depositing[slot], to_deposit)
+        };
+        let arriving = to_deposit + empty_home;
+
         let active = n_total - n_wait;
         food -= (cfg.robot_cost_per_step * active + cfg.swarm_cost_per_step) / cfg.food_energy;
         food -= avoid * cfg.avoidance_cost / cfg.food_energy;
-        food += now_[CREDIT];
-        credited += now_[CREDIT];
-        credit_variance += now_[CREDIT] * (1.0 - success);
+        food += credit;
+        credited += credit;
+        credit_variance += credit * (1.0 - success);
         avoidances += avoid;
         // Arriving robots report what the robots out there carry, pro rata.
         unreported += avoid;
-        let out = before[MOBILE].max(arriving);
+        let out = (before[MOBILE] + trapped).max(arriving);
         if out > 0.0 {
             let reported = unreported * (arriving / out);
             m_window += reported;
@@ -370,7 +420,7 @@ fn integrate(
         }
 
         // Robots back in Wait, in the class mix of those away.
-        let back = now_[TO_WAIT];
+        let back = credit + empty_home;
         let away: f64 = pool.away.iter().sum();
         let slot = if t1 > 0 { k % t1 } else { 0 };
         for c in 0..classes.len() {
@@ -392,7 +442,8 @@ fn integrate(
 
         // Decisions at t_k (the robots still on the lattice have waited
         // since t = 0, so they draw from the first tick after T1).
-        recent += now_[CREDIT] - future.at(k.saturating_sub(trip_ticks))[CREDIT];
+        credits[k] = credit;
+        recent += credit - credits[k.saturating_sub(trip_ticks)];
         let spread = (recent.max(0.0) * (1.0 - success)).sqrt();
         let s = stimulus(cfg.desired_food, food);
         let stimuli: Vec<(f64, f64)> = if opts.food_spread {
@@ -446,7 +497,9 @@ fn integrate(
                 continue;
             }
             future.push(k, w, moving);
-            for s in State::ALL.into_iter().filter(|s| *s != State::Wait) {
+            // Wait and Deposit are the solver's (the rim decides when a trip
+            // reaches them).
+            for s in State::ALL.into_iter().filter(|s| s.is_mobile()) {
                 let occ = &kernels.occupancy[s.index()];
                 let first = (stride - k % stride) % stride;
                 for a in (first..occ.len()).step_by(stride) {
@@ -474,6 +527,10 @@ fn integrate(
         // Var F ~ the items credited within the last mean trip.
         deviation += mean_abs_normal(cfg.desired_food - food, spread);
         if k % stride == 0 {
+            let j = k / stride;
+            trip_occupancy[State::Delivery.index()][j] += trapped_loaded;
+            trip_occupancy[State::Return.index()][j] += trapped_empty;
+            trip_occupancy[State::Deposit.index()][j] += depositing.iter().sum::<f64>();
             sol.times.push(cfg.tick_time(k as u64));
             sol.food.push(food);
             sol.m_v.push(avoidances / n_total);

@@ -9,6 +9,10 @@
 //! `D s E_item = c_robot (D T) + c_swarm + c_avoid A(D)`   (costs per second)
 //!
 //! where A is the avoidance rate of `encounter` at the occupancies D T_x.
+//! At the rim a share p of the D arrivals per second is trapped between
+//! two standing robots until one of the N_w waiting ones next to it leaves
+//! (rate 2 D / N_w), so p D N_w / (2 D) = p N_w / 2 robots are trapped on
+//! average, whatever D: they are out (they pay) but not on a leg.
 //! This fixes the traffic (trips per second, searchers, standing robots)
 //! that shapes the items' layout and the crowd at the rim, without
 //! integrating the equations: the self-consistent rates are solved for
@@ -33,6 +37,9 @@ pub struct Steady {
     pub mobile: f64,
     /// Robots standing in the nest: Wait and Deposit.
     pub standing: f64,
+    /// Robots in Wait, and arrivals trapped at the rim.
+    pub waiting: f64,
+    pub trapped: f64,
 }
 
 impl Steady {
@@ -50,23 +57,40 @@ impl Steady {
         let search_time = time_in(State::Search);
         let exit_time = trip.exiting.iter().sum::<f64>() * dt;
         let trip_time = trip.mean_length() * dt;
-        let at = |d: f64| Steady {
-            departures: d,
-            searching: d * search_time,
-            exiting: d * exit_time,
-            mobile: d * mobile_time,
-            standing: n - d * mobile_time,
+        let at = |d: f64| {
+            let mobile = d * mobile_time;
+            let depositing = d * trip.success() * cfg.deposit_time;
+            let free = (n - mobile - depositing).max(0.0);
+            // N_w = free - p N_w / 2, p at the crowd N_w + depositing: a
+            // contraction (p / 2 < 1), a few rounds converge.
+            let mut waiting = free;
+            for _ in 0..100 {
+                let p = enc.trapped_share(waiting + depositing);
+                let next = free / (1.0 + 0.5 * p);
+                let done = (next - waiting).abs() < 1e-12;
+                waiting = next;
+                if done {
+                    break;
+                }
+            }
+            Steady {
+                departures: d,
+                searching: d * search_time,
+                exiting: d * exit_time,
+                mobile,
+                standing: waiting + depositing,
+                waiting,
+                trapped: free - waiting,
+            }
         };
         // Net energy per second at D trips per second: positive while the
         // trips bring more than they cost.
         let surplus = |d: f64| {
             let s = at(d);
-            let avoid = enc.rate(s.mobile, s.searching, s.exiting, s.standing)
-                + enc.at_nest(d, 0.0, d, s.standing);
             d * trip.success() * cfg.food_energy
-                - cfg.robot_cost_per_step / dt * d * trip_time
+                - cfg.robot_cost_per_step / dt * (n - s.waiting)
                 - cfg.swarm_cost_per_step / dt
-                - cfg.avoidance_cost * avoid
+                - cfg.avoidance_cost * s.avoidances(enc)
         };
         // Every robot out all the time is the most the swarm can do.
         let most = n / trip_time.max(dt);
@@ -83,6 +107,14 @@ impl Steady {
             }
         }
         at(0.5 * (lo + hi))
+    }
+
+    /// Avoidances per second in this state.
+    pub fn avoidances(&self, enc: &Encounters) -> f64 {
+        let d = self.departures;
+        enc.rate(self.mobile, self.searching, self.exiting, self.standing)
+            + enc.at_nest(d, 0.0, d, self.standing)
+            + enc.trapped_rate() * self.trapped
     }
 }
 
@@ -103,12 +135,14 @@ mod tests {
         let s = Steady::new(&cfg, &enc, &trip);
         let dt = cfg.control_period;
         let income = s.departures * trip.success() * cfg.food_energy;
-        let avoid = enc.rate(s.mobile, s.searching, s.exiting, s.standing)
-            + enc.at_nest(s.departures, 0.0, s.departures, s.standing);
-        let cost = cfg.robot_cost_per_step / dt * s.departures * trip.mean_length() * dt
+        let cost = cfg.robot_cost_per_step / dt * (15.0 - s.waiting)
             + cfg.swarm_cost_per_step / dt
-            + cfg.avoidance_cost * avoid;
+            + cfg.avoidance_cost * s.avoidances(&enc);
         assert!((income - cost).abs() < 1e-9 * cost, "{income} vs {cost}");
         assert!(s.departures > 0.0 && s.standing > 0.0 && s.standing < 15.0);
+        // Every robot is somewhere: on a leg, depositing, trapped or waiting.
+        let depositing = s.departures * trip.success() * cfg.deposit_time;
+        assert!((s.mobile + depositing + s.trapped + s.waiting - 15.0).abs() < 1e-9);
+        assert!(s.trapped > 0.0);
     }
 }

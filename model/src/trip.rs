@@ -60,7 +60,8 @@ impl TripLegs {
         let touch = cfg.robot_radius + cfg.food_radius;
         let ticks = |seconds: f64| (seconds / dt).round().max(0.0) as usize;
         let enc = Encounters::new(cfg, laws);
-        // Each blocked attempt at the rim is a side-step of `side_step_time`.
+        // Each side-step of an arrival that slides past the crowd takes
+        // `side_step_time`; the trapped ones are held by the solver.
         let arrival_delay = enc.per_arrival(fb.standing) * cfg.side_step_time;
         Self {
             exit_rim: rim_exit(laws, enc.rim_reflection(fb.standing)),
@@ -92,8 +93,10 @@ pub struct TripKernels {
     pub to_wait: Vec<f64>,
     /// Deposit ends: one item credited.
     pub credit: Vec<f64>,
-    /// Enters the nest (and reports its avoidances).
-    pub nest_entry: Vec<f64>,
+    /// Reaches the rim with an item, and empty-handed (the solver decides
+    /// there which arrivals the crowd traps, `encounter::trapped_share`).
+    pub loaded_at_rim: Vec<f64>,
+    pub empty_at_rim: Vec<f64>,
     /// Still on the way out, inside the disc where no item can be seen
     /// (a part of Search).
     pub exiting: Vec<f64>,
@@ -196,16 +199,12 @@ impl TripKernels {
             wait[a] = back;
         }
         occupancy[State::Wait.index()] = wait;
-        let nest_entry = at_nest_loaded
-            .iter()
-            .zip(&at_nest_empty)
-            .map(|(a, b)| a + b)
-            .collect();
         TripKernels {
             occupancy,
             to_wait,
             credit,
-            nest_entry,
+            loaded_at_rim: at_nest_loaded,
+            empty_at_rim: at_nest_empty,
             exiting,
         }
     }

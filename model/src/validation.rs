@@ -15,6 +15,11 @@ use serde::Serialize;
 use statrs::distribution::{ContinuousCDF, StudentsT};
 use std::collections::BTreeMap;
 
+/// Samples of the model's finite version (`finite`) behind its
+/// fluctuation measures (V_f), whatever the size of the simulated ensemble:
+/// the model's prediction should not depend on what it is compared with.
+pub const FINITE_SAMPLES: usize = 200;
+
 /// Mean and two-sided interval of a sample.
 #[derive(Clone, Debug, Serialize)]
 pub struct Estimate {
@@ -78,7 +83,11 @@ pub struct Comparison {
     pub F_sim_ci95_hi: Vec<f64>,
     pub m_v_model: Vec<f64>,
     pub m_v_sim_mean: Vec<f64>,
+    /// Eq. 9, a measure of each run's fluctuations, as the model predicts
+    /// it: the mean over the finite version's samples (`V_f_finite`). The
+    /// deterministic equations' own closure is `V_f_mean_field`.
     pub V_f_model: f64,
+    pub V_f_mean_field: f64,
     pub V_f_sim: Estimate,
     pub E_e_model: f64,
     pub E_e_sim: Estimate,
@@ -94,8 +103,8 @@ pub struct Comparison {
     pub F_model_in_phase: Vec<f64>,
     pub clock_sd_s: Vec<f64>,
     pub errors_in_phase: BTreeMap<&'static str, f64>,
-    /// The same rates for a swarm of N_T robots (`finite`), over as many
-    /// sampled runs as simulated ones: mean curves and the same errors.
+    /// The same rates for a swarm of N_T robots (`finite`), over
+    /// [`FINITE_SAMPLES`] sampled runs: mean curves and the same errors.
     pub finite_mean: ByState,
     pub F_finite_mean: Vec<f64>,
     pub V_f_finite: Estimate,
@@ -221,8 +230,8 @@ pub fn compare_solution(
         .map(|r| simulate(cfg, policy, first_seed.wrapping_add(r), stride))
         .collect::<Result<_, _>>()?;
 
-    let setup = crate::finite::Setup::new(cfg, solution.feedback);
-    let finite: Vec<RunCurves> = (0..runs as u64)
+    let setup = crate::finite::Setup::new(cfg, solution.feedback, solution.options.congestion);
+    let finite: Vec<RunCurves> = (0..FINITE_SAMPLES as u64)
         .into_par_iter()
         .map(|r| {
             let f = crate::finite::run(cfg, policy, &setup, stride, first_seed.wrapping_add(r));
@@ -297,6 +306,7 @@ pub fn compare_solution(
     let per_run =
         |get: fn(&RunCurves) -> f64| Estimate::of(&sims.iter().map(get).collect::<Vec<_>>());
 
+    let v_f_finite = Estimate::of(&finite.iter().map(|r| r.v_f).collect::<Vec<_>>());
     let comparison = Comparison {
         policy: policy.name(),
         runs,
@@ -313,7 +323,8 @@ pub fn compare_solution(
         F_sim_ci95_hi: food.iter().map(|e| e.ci95[1]).collect(),
         m_v_model: solution.m_v.clone(),
         m_v_sim_mean: m_v.iter().map(|e| e.mean).collect(),
-        V_f_model: solution.v_f,
+        V_f_model: v_f_finite.mean,
+        V_f_mean_field: solution.v_f,
         V_f_sim: per_run(|r| r.v_f),
         E_e_model: solution.e_e,
         E_e_sim: per_run(|r| r.e_e),
@@ -326,7 +337,7 @@ pub fn compare_solution(
         errors_in_phase,
         finite_mean,
         F_finite_mean: finite_food,
-        V_f_finite: Estimate::of(&finite.iter().map(|r| r.v_f).collect::<Vec<_>>()),
+        V_f_finite: v_f_finite,
         m_v_final_finite: Estimate::of(&finite.iter().map(|r| r.m_v_final).collect::<Vec<_>>()),
         errors_finite,
         rates: solution.rates.clone(),

@@ -7,7 +7,9 @@
 //! - occupancy error per state: the time average (one point per second)
 //!   of |model - ensemble mean| / N_T;
 //! - F error: the time average after t = 120 s of |F_model - F_mean| / F_mean;
-//! - V_f: the model's eq. 9 against the ensemble's Student-t 99 % interval;
+//! - V_f: the model's eq. 9 (a measure of each run's fluctuations, which
+//!   the model takes from its finite version: docs/model.md §13.4) against
+//!   the ensemble's Student-t 99 % interval;
 //! - signs: of the RTSM - ARTM difference of the ensemble means of V_f and
 //!   m_v, where Welch's test finds it at p < 0.01.
 //!
@@ -18,11 +20,7 @@
 //! spread, `model::dephase`). Two more versions are checked where they
 //! explain it: the rate equations' own curves ("in phase", one run's
 //! course) and the same rates sampled for 15 robots ("finite").
-//! The tests below assert every criterion in every cell except the sign of
-//! m_v at L = 4 m (docs/model.md §13.5); `known_gaps` asserts it and fails
-//! today. It is `#[ignore]`d
-//! so that the suite stays green, and runs with
-//! `cargo test --release -p swarm-tests --test meanfield -- --ignored`.
+//! The tests below assert every criterion in every cell.
 
 use kernel::{Config, PolicyKind};
 use model::validation::{compare, Comparison};
@@ -36,8 +34,9 @@ const FIRST_SEED: u64 = 1;
 const OCCUPANCY: f64 = 0.10;
 const FOOD: f64 = 0.15;
 /// The model tolerance that widens the ensemble's 99 % interval for V_f:
-/// the model's eq. 9 adds a Gaussian spread (the trips' success lottery)
-/// to a deterministic curve, a closure good to about this fraction of V_f.
+/// the finite version's runs have the right fluctuations only as far as
+/// its rates are right, which the occupancy and F errors put at a few
+/// per cent; this allows 10 %.
 const V_F_TOLERANCE: f64 = 0.10;
 /// Significance for the sign checks.
 const ALPHA: f64 = 0.01;
@@ -141,12 +140,18 @@ fn food_within_fifteen_percent_after_two_minutes() {
     }
 }
 
+/// How much worse than the in-phase curves the dephased ones may be, where
+/// the equations settle on a fixed point and dephasing has little to do.
+const DEPHASING_SLACK: f64 = 0.005;
+
 #[test]
 fn dephasing_explains_the_in_phase_error() {
-    // The rate equations' own curves cycle where every run does; averaging
-    // them over the runs' clock spread must bring Wait and Search closer
-    // to the ensemble in every cell, or the phase-diffusion account of
-    // docs/model.md §13.4 is wrong.
+    // The rate equations' own curves cycle where the runs do (ARTM at
+    // L = 4 m, in-phase errors above 0.2 N_T); averaging them over the
+    // runs' clock spread must bring Wait and Search within the threshold
+    // there, and may not make any cell worse by more than the slack, or
+    // the phase-diffusion account of docs/model.md §13.4 is wrong.
+    let mut cycling = 0;
     for c in cells() {
         for state in ["wait", "search"] {
             let (phase, mean) = (
@@ -154,13 +159,21 @@ fn dephasing_explains_the_in_phase_error() {
                 c.comparison.errors[state],
             );
             assert!(
-                mean < phase,
-                "{} {} {state}: dephased {mean:.3} not below in-phase {phase:.3}",
+                mean <= phase + DEPHASING_SLACK,
+                "{} {} {state}: dephased {mean:.3} worse than in-phase {phase:.3}",
                 c.fixture,
                 c.policy
             );
+            if phase > OCCUPANCY {
+                cycling += 1;
+                assert!(mean <= OCCUPANCY);
+            }
         }
     }
+    assert!(
+        cycling > 0,
+        "no cell cycles: the dephasing test has nothing to test"
+    );
 }
 
 /// How far the dephased curves may lie from the mean of the finite swarm
@@ -237,29 +250,26 @@ fn sign_of_the_v_f_difference() {
 }
 
 #[test]
-#[ignore = "known gaps of the model, docs/model.md §13; fails today"]
-fn known_gaps() {
-    let mut failures = Vec::new();
-    // The sign of RTSM - ARTM in m_v, where the simulated difference is
-    // significant (Welch, p < ALPHA).
+fn sign_of_the_m_v_difference() {
+    // As for V_f: every arena where the simulated RTSM - ARTM difference in
+    // m_v (avoidances per robot) is significant, at least one.
+    let mut checked = 0;
     for fixture in ["paper-L4", "paper-L3"] {
         let (r, a) = (
             cell(fixture, PolicyKind::Rtsm),
             cell(fixture, PolicyKind::Artm),
         );
-        if welch_p(&r.m_v_final_sim, &a.m_v_final_sim) < ALPHA {
-            let sim = r.m_v_final_sim.mean - a.m_v_final_sim.mean;
-            let model = r.m_v_final_model - a.m_v_final_model;
-            if sim.signum() != model.signum() {
-                failures.push(format!(
-                    "{fixture} m_v: RTSM - ARTM {sim:.2} simulated, {model:.2} in the model"
-                ));
-            }
+        if welch_p(&r.m_v_final_sim, &a.m_v_final_sim) >= ALPHA {
+            continue;
         }
+        checked += 1;
+        let sim = r.m_v_final_sim.mean - a.m_v_final_sim.mean;
+        let model = r.m_v_final_model - a.m_v_final_model;
+        assert_eq!(
+            sim.signum(),
+            model.signum(),
+            "{fixture}: RTSM - ARTM in m_v is {sim:.2} simulated, {model:.2} in the model"
+        );
     }
-    assert!(
-        failures.is_empty(),
-        "issue 5 criteria not met:\n{}",
-        failures.join("\n")
-    );
+    assert!(checked > 0, "no arena shows a significant m_v difference");
 }
