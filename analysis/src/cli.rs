@@ -287,9 +287,9 @@ enum Command {
         /// Curves every this many control ticks.
         #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..))]
         stride: u64,
-        /// Ablations: items uniform (no harvest near the nest); straight
-        /// legs home (no rim congestion); decisions averaged over F's
-        /// shot-noise spread.
+        /// Ablations: items uniform (no harvest near the nest); no crowd on
+        /// the rim (straight legs home, no trapped arrivals); decisions
+        /// averaged over F's spread.
         #[arg(long)]
         no_depletion: bool,
         #[arg(long)]

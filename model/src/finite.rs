@@ -8,7 +8,7 @@
 //! with each other, so the ensemble mean of a finite swarm is not the
 //! solution of the mean equations when those are nonlinear and delayed.
 //! Sampling the same rates for 15 robots separates that finite-size effect
-//! from the errors of the rates themselves (docs/model.md §12). Nothing
+//! from the errors of the rates themselves (docs/model.md §13). Nothing
 //! here is spatial: trips are drawn from the laws of `geometry` and
 //! `trip`, avoidances from the encounter rates of `encounter`.
 

@@ -3,7 +3,7 @@
 //! Every distance the model needs (leaving the nest, carrying an item home,
 //! coming home empty-handed) is a straight leg at `robot_speed`, so its law
 //! is the law of a distance between a start point and the nest circle. The
-//! start points are spread uniformly over a region (docs/model.md §12 says
+//! start points are spread uniformly over a region (docs/model.md §13 says
 //! which region for which leg); the law is computed on a regular midpoint
 //! grid, not by sampling, so it is the same on every call and machine.
 

@@ -13,7 +13,7 @@
 //! state an item at distance d from the centre is taken at rate
 //! `h(d) = D 2 r_c / (2 pi d) + b`: the outward legs (D trips per second)
 //! plus the roaming searchers' sweep `b = N_roam 2 r_c v / A`. The item
-//! density is then proportional to 1 / h (docs/model.md §12), depleted near
+//! density is then proportional to 1 / h (docs/model.md §13), depleted near
 //! the nest, which is exactly where the outward leg begins.
 
 use crate::geometry::TravelLaws;

@@ -4,7 +4,7 @@
 //! It predicts, without simulating robots, how many robots are in each of
 //! Fig. 1's states over time and how much food the nest holds, for RTSM,
 //! ARTM and FRTM, from the very parameters the simulator uses. Every rate
-//! is derived from geometry (docs/model.md §12); none is fitted to
+//! is derived from geometry (docs/model.md §13); none is fitted to
 //! simulation output. The policies' formulas are `kernel::allocation`'s.
 //!
 //! Module map, one concept each:

@@ -8,7 +8,7 @@
 //! waited (a T1 delay line); robots on a trip are kept as the history of
 //! departures, and each departure is pushed forward through the trip
 //! kernels (`trip`). That is the distributed-delay form of the rate
-//! equations (docs/model.md §12); the scheme is exact for the delay part
+//! equations (docs/model.md §13); the scheme is exact for the delay part
 //! and first order in dt for the couplings through F, N_w and m.
 
 use crate::classes::{artm_transfer, Classes};
@@ -31,12 +31,13 @@ pub struct Options {
     /// Correct the sighting rate for items harvested near the nest
     /// (`harvest`); off, items are taken as uniform.
     pub depletion: bool,
-    /// Lengthen the last leg home by the side-steps of robots arriving at a
-    /// crowded rim (`encounter::Encounters::per_arrival`); off, legs are
-    /// straight lines.
+    /// The crowd on the rim: arrivals side-step past it
+    /// (`encounter::Encounters::per_arrival`) or are trapped in it until a
+    /// neighbour leaves, and leaving robots are sent back across the nest;
+    /// off, legs are straight lines and nobody is trapped.
     pub congestion: bool,
-    /// Average each decision over F's shot-noise spread (see `v_f`)
-    /// instead of taking F at its mean.
+    /// Average each decision over F's spread (the trips' success lottery,
+    /// see `v_f`) instead of taking F at its mean.
     pub food_spread: bool,
 }
 
@@ -67,7 +68,7 @@ pub struct Feedback {
 const MAX_ITERATIONS: usize = 50;
 const TOLERANCE: f64 = 1e-3;
 
-/// The derived rates, for the record (docs/model.md §12 derives each).
+/// The derived rates, for the record (docs/model.md §13 derives each).
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct Rates {
     /// Sighting rate of a roaming searcher (1/s), and the mean rate over
@@ -118,8 +119,10 @@ pub struct Solution {
     pub food_in_phase: Vec<f64>,
     /// Standard deviation of a run's clock around the curves' (s).
     pub clock_sd: Vec<f64>,
-    /// Eq. 9 over every tick of the mission, E|F_d - F| with F spread
-    /// around the curve by shot noise (docs/model.md §12).
+    /// Eq. 9 over every tick of the mission by the equations' own closure,
+    /// E|F_d - F| with F spread around the in-phase curve by the trips'
+    /// success lottery (docs/model.md §13.4; the model's V_f prediction is
+    /// its finite version's, `validation`).
     pub v_f: f64,
     /// Eq. 10 and eq. 11 at the end.
     pub e_e: f64,
@@ -522,9 +525,9 @@ fn integrate(
             }
         }
 
-        // Eq. 9. A run's F is the curve plus shot noise: a deposit lifts F
-        // by one item and the swarm corrects F no faster than one trip, so
-        // Var F ~ the items credited within the last mean trip.
+        // Eq. 9. A run's F is the curve plus the noise of the trips'
+        // success lottery: the swarm corrects F no faster than one trip, so
+        // Var F ~ (1 - s) x the items credited within the last mean trip.
         deviation += mean_abs_normal(cfg.desired_food - food, spread);
         if k % stride == 0 {
             let j = k / stride;

@@ -186,8 +186,8 @@ fn dephased_curves_match_the_finite_swarm() {
     // A check of the phase-diffusion derivation that does not involve the
     // kernel: the same rates, sampled for 15 robots (200 samples), have an
     // ensemble mean the dephased curves must follow in every state. Measured
-    // today: 0.019-0.053 N_T for Wait and Search; the in-phase curves are
-    // 0.029-0.282 N_T away.
+    // today: 0.019-0.037 N_T for Wait and Search; the in-phase curves are
+    // up to 0.226 N_T away.
     for c in cells() {
         let cmp = &c.comparison;
         let n_total: f64 = STATES.iter().map(|s| cmp.model[*s][0]).sum();
