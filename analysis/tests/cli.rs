@@ -276,6 +276,11 @@ fn meanfield_writes_its_keys_and_rejects_bad_input() {
         "V_f_model",
         "V_f_sim",
         "errors",
+        "model_in_phase",
+        "F_model_in_phase",
+        "clock_sd_s",
+        "errors_in_phase",
+        "V_f_mean_field",
     ] {
         assert!(v.get(key).is_some(), "missing key {key}");
     }
@@ -288,6 +293,15 @@ fn meanfield_writes_its_keys_and_rejects_bad_input() {
         assert!(v["errors"][s].as_f64().unwrap() >= 0.0);
     }
     assert!(v["V_f_sim"]["ci95"].as_array().unwrap().len() == 2);
+    // The runs' clock spread accumulates: it never shrinks.
+    let sd: Vec<f64> = v["clock_sd_s"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    assert_eq!(sd.len(), times);
+    assert!(sd.windows(2).all(|w| w[1] >= w[0]) && sd[times - 1] > 0.0);
 
     let bad = scratch("mf-bad.json");
     let l4 = l4.to_str().unwrap();
