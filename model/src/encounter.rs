@@ -44,6 +44,37 @@ impl Table {
     }
 }
 
+/// Pocket widths s in (d, 2d) (midpoints of 8 bins) with the avoidance
+/// rate of an arrival trapped in each, averaged over 8 landing points across
+/// the pocket, each followed for 30 s (`pocket::bounce`).
+fn pocket_rates(cfg: &Config) -> Vec<(f64, f64)> {
+    let rules = crate::pocket::Rules::new(cfg);
+    let d = rules.reach;
+    let bins = 8;
+    (0..bins)
+        .map(|i| {
+            let s = d * (1.0 + (i as f64 + 0.5) / bins as f64);
+            let (mut avoidances, mut seconds) = (0u32, 0.0);
+            for j in 0..bins {
+                let x = s * ((j as f64 + 0.5) / bins as f64 - 0.5);
+                let b = crate::pocket::bounce(&rules, s, x, 30.0);
+                if !b.escaped {
+                    avoidances += b.avoidances;
+                    seconds += b.seconds;
+                }
+            }
+            (
+                s,
+                if seconds > 0.0 {
+                    avoidances as f64 / seconds
+                } else {
+                    0.0
+                },
+            )
+        })
+        .collect()
+}
+
 /// Where arrivals at the rim end up (`Encounters::rim_crowd`).
 #[derive(Clone, Copy, Debug, Default)]
 struct RimCrowd {
@@ -72,14 +103,13 @@ pub struct Encounters {
     /// Band width 2d (m) and the sideways gain of one side-step (m).
     width: f64,
     side_step: f64,
-    /// Seconds per avoidance of a trapped arrival.
-    trap_period: f64,
-    /// Distance within which a neighbour shapes a robot's headings (m).
-    aware: f64,
-    /// The blocked and the trapped share by crowd size, up to the most
-    /// robots a rim holds.
+    /// By crowd size, up to the most robots a rim holds: the blocked and
+    /// the trapped share of arrivals, and a trapped one's avoidances per
+    /// second.
     blocked: Table,
     pockets: Table,
+    occupied: Table,
+    trap_rate: Table,
     n_total: f64,
 }
 
@@ -98,16 +128,19 @@ impl Encounters {
             rim_density: 1.0 / rim,
             width,
             side_step: cfg.robot_speed * cfg.side_step_time,
-            trap_period: cfg.side_step_time * (1.0 + cfg.heading_margin.sin()),
-            aware: cfg.sensing_reach() + cfg.obstacle_awareness,
             blocked: Table::default(),
             pockets: Table::default(),
+            occupied: Table::default(),
+            trap_rate: Table::default(),
             n_total: cfg.n_robots as f64,
         };
         // At most C / d robots fit on the rim; no more than N_T stand there.
         let most = (rim / cfg.sensing_reach()).min(enc.n_total);
         enc.blocked = Table::new(most, |n| enc.blocked_exact(n));
         enc.pockets = Table::new(most, |n| enc.trapped_exact(n));
+        enc.occupied = Table::new(most, |n| enc.occupied_exact(n));
+        let bounces = pocket_rates(cfg);
+        enc.trap_rate = Table::new(most, |n| enc.trap_rate_exact(n, &bounces));
         enc
     }
 
@@ -134,27 +167,32 @@ impl Encounters {
     /// neighbours is s = d + g with g exponential of mean
     /// mu = (C - n d) / n. A path across the rim is blocked where it passes
     /// within d of a centre; the blocked share is `n E[min(s, 2d)] / C`.
-    /// What a blocked arrival does depends on where (docs/model.md §13.2):
-    /// - Between the centres of a *closed* pair (s < 2d: no path through),
-    ///   it meets the nearer one, A, at lateral offset x from it. If the
-    ///   other, B, is then beyond the awareness range a = d + awareness,
-    ///   only A shapes the side-step, which turns it into the pocket
-    ///   towards B; from then on it bounces between the two, **trapped**
-    ///   until one of them leaves. If B is already within a, the allowed
-    ///   headings point away from both and the side-step takes it over A
-    ///   and out of the pocket. B at (s - x, sqrt(d^2 - x^2)) from A is
-    ///   beyond a for x < x* = (s^2 + d^2 - a^2) / (2s), so a pocket traps
-    ///   over 2 x* = s - (a^2 - d^2) / s of its width.
-    /// - Anywhere else it side-steps past and goes in ("sliding").
-    fn rim_crowd(&self, standing: f64) -> RimCrowd {
+    /// An arrival aimed between the centres of a *closed* pair (s < 2d: no
+    /// path passes) bounces between the two, **trapped** until one of them
+    /// leaves (`pocket` follows it with the controller's rules): share
+    /// `n E[s; s < 2d] / C` of the pockets' width. A pocket holds one
+    /// trapped robot, which bounces above it: a later arrival aimed there
+    /// meets it first and is turned aside, so each of the `trapped` robots
+    /// takes the width of the pocket it is in out of the share, and arrivals
+    /// land in pockets by width, so that is the length-biased width
+    /// E[s^2; s < 2d] / E[s; s < 2d]. The rest of the blocked ones
+    /// side-step past.
+    fn rim_crowd(&self, standing: f64, trapped: f64) -> RimCrowd {
         // Tabulated once (`Encounters::new`): the solver asks at every tick.
         let n = standing.max(0.0);
         let blocked = self.blocked.at(n);
-        let trapped = self.pockets.at(n).min(blocked);
+        let free = self.pockets.at(n) - trapped.max(0.0) * self.occupied.at(n);
+        let trapped = free.clamp(0.0, blocked);
         RimCrowd {
             trapped,
             sliding: blocked - trapped,
         }
+    }
+
+    /// Mean spacing of neighbours beyond d (m), with `n` on the rim.
+    fn mean_gap(&self, n: f64) -> f64 {
+        let rim = 1.0 / self.rim_density;
+        ((rim - n * 0.5 * self.width) / n).max(1e-9)
     }
 
     /// The blocked share `n E[min(s, 2d)] / C = n (d + mu P(g < d)) / C`.
@@ -162,32 +200,59 @@ impl Encounters {
         if n <= 0.0 {
             return 0.0;
         }
-        let rim = 1.0 / self.rim_density;
-        let d = 0.5 * self.width;
-        let mu = ((rim - n * d) / n).max(1e-9);
-        (n * (d - mu * (-d / mu).exp_m1()) / rim).min(1.0)
+        let (d, mu) = (0.5 * self.width, self.mean_gap(n));
+        (n * (d - mu * (-d / mu).exp_m1()) * self.rim_density).min(1.0)
     }
 
-    /// The trapped share `n E[2 x*(s); g < d] / C` of [`Self::rim_crowd`],
-    /// by the midpoint rule over g in [0, d).
+    /// The trapped share `n E[s; g < d] / C`, with
+    /// E[s; g < d] = d P(g < d) + E[g; g < d] = (d + mu) P(g < d) - d P(g >= d).
     fn trapped_exact(&self, n: f64) -> f64 {
         if n <= 0.0 {
             return 0.0;
         }
-        let rim = 1.0 / self.rim_density;
-        let d = 0.5 * self.width;
-        let mu = ((rim - n * d) / n).max(1e-9);
-        let excess = self.aware * self.aware - d * d;
-        let nodes = 32;
-        let h = d / nodes as f64;
-        let pocket: f64 = (0..nodes)
-            .map(|i| {
-                let g = (i as f64 + 0.5) * h;
-                let s = d + g;
-                (s - excess / s).max(0.0) * (-g / mu).exp() / mu * h
-            })
-            .sum();
-        (n * pocket / rim).min(1.0)
+        let (d, mu) = (0.5 * self.width, self.mean_gap(n));
+        let open = (-d / mu).exp();
+        (n * ((d + mu) * (1.0 - open) - d * open) * self.rim_density).min(1.0)
+    }
+
+    /// The share of the rim one trapped robot takes out of the pockets:
+    /// the length-biased pocket width over C, with
+    /// E[s^2; g < d] = d^2 P + 2d E[g; g < d] + E[g^2; g < d],
+    /// E[g^2; g < d] = 2 mu^2 - e^{-d/mu} (d^2 + 2 d mu + 2 mu^2).
+    fn occupied_exact(&self, n: f64) -> f64 {
+        // Below a twentieth of a robot the pocket share is nil anyway, and
+        // the moments below lose their digits to cancellation.
+        let (d, mu) = (0.5 * self.width, self.mean_gap(n.max(0.05)));
+        let open = (-d / mu).exp();
+        let closed = 1.0 - open;
+        let g1 = mu * closed - d * open;
+        let g2 = 2.0 * mu * mu - open * (d * d + 2.0 * d * mu + 2.0 * mu * mu);
+        let s1 = d * closed + g1;
+        let s2 = d * d * closed + 2.0 * d * g1 + g2;
+        if s1 > 0.0 {
+            s2 / s1 * self.rim_density
+        } else {
+            0.0
+        }
+    }
+
+    /// A trapped arrival's avoidances per second with `n` on the rim: the
+    /// bounce rate of each pocket width (`pocket_rates`), weighted by how
+    /// often an arrival lands in a pocket that wide (its width times the
+    /// density of s).
+    fn trap_rate_exact(&self, n: f64, bounces: &[(f64, f64)]) -> f64 {
+        let (d, mu) = (0.5 * self.width, self.mean_gap(n.max(1e-9)));
+        let (mut sum, mut weight) = (0.0, 0.0);
+        for &(s, rate) in bounces {
+            let w = s * (-(s - d) / mu).exp();
+            sum += w * rate;
+            weight += w;
+        }
+        if weight > 0.0 {
+            sum / weight
+        } else {
+            0.0
+        }
     }
 
     /// Avoidances (one per side-step of `v side_step_time`, taken straight
@@ -202,30 +267,30 @@ impl Encounters {
     }
 
     /// Avoidances of one robot arriving at the rim with `standing` robots on
-    /// it, not counting the trapped ones' (those depend on how long they
-    /// stay, [`Encounters::trapped_share`]).
-    pub fn per_arrival(&self, standing: f64) -> f64 {
-        self.rim_crowd(standing).sliding * self.slide_steps()
+    /// it and `trapped` ones bouncing in its pockets, not counting those of
+    /// the arrivals trapped in turn (they depend on how long they stay,
+    /// [`Encounters::trapped_share`]).
+    pub fn per_arrival(&self, standing: f64, trapped: f64) -> f64 {
+        self.rim_crowd(standing, trapped).sliding * self.slide_steps()
     }
 
     /// The chance that an arrival at the rim is trapped between two
-    /// standing robots until one of them leaves.
-    pub fn trapped_share(&self, standing: f64) -> f64 {
-        self.rim_crowd(standing).trapped
+    /// standing robots until one of them leaves, `trapped` others being
+    /// trapped already.
+    pub fn trapped_share(&self, standing: f64, trapped: f64) -> f64 {
+        self.rim_crowd(standing, trapped).trapped
     }
 
-    /// Avoidances per second of one trapped robot: one per side-step, plus
-    /// the way back to the goal line, which the side-step left at the
-    /// heading margin: a period of side_step_time (1 + sin(margin)).
-    pub fn trapped_rate(&self) -> f64 {
-        1.0 / self.trap_period
+    /// Avoidances per second of one trapped robot, with `standing` robots
+    /// on the rim.
+    pub fn trapped_rate(&self, standing: f64) -> f64 {
+        self.trap_rate.at(standing)
     }
 
     /// The chance that a robot crossing the rim meets a standing robot
     /// within reach of its path.
     pub fn rim_blocked(&self, standing: f64) -> f64 {
-        let c = self.rim_crowd(standing);
-        c.trapped + c.sliding
+        self.blocked.at(standing.max(0.0))
     }
 
     /// The chance that a robot leaving through the rim is sent back across
@@ -251,11 +316,18 @@ impl Encounters {
 
     /// Avoidances of robots leaving the nest (`from_rim` and `from_start`
     /// of them) and arriving at its rim, with `standing` robots on the rim
-    /// (the trapped arrivals' are [`Encounters::trapped_rate`] per second).
-    pub fn at_nest(&self, from_rim: f64, from_start: f64, arriving: f64, standing: f64) -> f64 {
+    /// and `trapped` in its pockets (whose own avoidances are
+    /// [`Encounters::trapped_rate`] per second).
+    pub fn at_nest(
+        &self,
+        (from_rim, from_start): (f64, f64),
+        arriving: f64,
+        standing: f64,
+        trapped: f64,
+    ) -> f64 {
         self.per_rim_departure(standing) * from_rim
             + self.exit_start * from_start * standing
-            + self.per_arrival(standing) * arriving
+            + self.per_arrival(standing, trapped) * arriving
     }
 }
 
@@ -263,63 +335,95 @@ impl Encounters {
 mod tests {
     use super::*;
 
-    fn encounters(awareness: f64) -> Encounters {
-        let cfg = Config {
-            obstacle_awareness: awareness,
-            ..Config::default()
-        };
+    fn encounters() -> Encounters {
+        let cfg = Config::default();
         Encounters::new(&cfg, &TravelLaws::new(&cfg))
     }
 
-    /// With no awareness band every arrival between the centres of a
-    /// closed pair is trapped: the share is n E[s; g < d] / C in closed
-    /// form, E[s; g < d] = d P(g < d) + mu P(g < d) - d P(g >= d).
+    /// The closed forms against a direct quadrature of the hard-rod
+    /// spacings: E[min(s, 2d)], E[s; s < 2d] and E[s^2; s < 2d],
+    /// s = d + g, g ~ Exp(mu).
     #[test]
-    fn without_awareness_every_pocket_traps() {
-        let enc = encounters(0.0);
+    fn rim_shares_match_their_quadrature() {
+        let enc = encounters();
         let (rim, d) = (1.0 / enc.rim_density, 0.5 * enc.width);
-        for n in [2.0, 5.0, 8.0, 12.0] {
+        for n in [1.0, 2.5, 5.0, 8.0, 12.0] {
             let mu: f64 = (rim - n * d) / n;
-            let open = (-d / mu).exp();
-            let closed_form = n * (d * (1.0 - open) + mu * (1.0 - open) - d * open) / rim;
-            let exact = enc.trapped_exact(n);
+            // Bins end exactly at g = d, where s < 2d stops holding.
+            let h = d / 2000.0;
+            let steps = (20.0 * mu / h) as usize;
+            let (mut blocked, mut trapped, mut square) = (0.0, 0.0, 0.0);
+            for i in 0..steps {
+                let g = (i as f64 + 0.5) * h;
+                let density = (-g / mu).exp() / mu * h;
+                let s = d + g;
+                blocked += s.min(2.0 * d) * density;
+                if g < d {
+                    trapped += s * density;
+                    square += s * s * density;
+                }
+            }
+            let occupied = square / trapped / rim;
+            let (blocked, trapped) = (n * blocked / rim, n * trapped / rim);
+            assert!((enc.occupied_exact(n) - occupied).abs() < 1e-6, "n {n}");
             assert!(
-                (exact - closed_form).abs() < 1e-4 * closed_form,
-                "n {n}: {exact} vs {closed_form}"
+                (enc.blocked_exact(n) - blocked).abs() < 1e-6,
+                "n {n}: {} vs {blocked}",
+                enc.blocked_exact(n)
             );
-            // The table the solver reads agrees to well below that.
-            assert!((enc.rim_crowd(n).trapped - exact).abs() < 1e-6);
-            let c = enc.rim_crowd(n);
-            assert!((c.trapped + c.sliding - enc.blocked_exact(n)).abs() < 1e-6);
+            assert!(
+                (enc.trapped_exact(n) - trapped).abs() < 1e-6,
+                "n {n}: {} vs {trapped}",
+                enc.trapped_exact(n)
+            );
         }
     }
 
     #[test]
-    fn awareness_lets_part_of_each_pocket_out() {
-        let (none, paper) = (encounters(0.0), encounters(0.05));
-        for n in [3.0, 8.0, 12.0] {
-            let (a, b) = (none.rim_crowd(n), paper.rim_crowd(n));
-            // The blocked share is geometry alone; the band only moves
-            // arrivals from trapped to sliding.
-            assert!((a.trapped + a.sliding - b.trapped - b.sliding).abs() < 1e-12);
-            assert!(b.trapped < a.trapped && b.trapped > 0.0);
-        }
-        assert_eq!(paper.rim_crowd(0.0).trapped, 0.0);
-    }
-
-    #[test]
-    fn the_table_interpolates_the_quadrature() {
-        let enc = encounters(0.05);
+    fn the_tables_interpolate_the_closed_forms() {
+        let enc = encounters();
         // Off the grid points, over every crowd the rim can hold (N_T = 15).
         for i in 0..=298 {
             let n = i as f64 * 0.0503;
-            let (table, exact) = (enc.rim_crowd(n).trapped, enc.trapped_exact(n));
-            assert!((table - exact).abs() < 2e-5, "n {n}: {table} vs {exact}");
-            let c = enc.rim_crowd(n);
-            let blocked = enc.blocked_exact(n);
+            let c = enc.rim_crowd(n, 0.0);
+            assert!((c.trapped - enc.trapped_exact(n)).abs() < 2e-5, "n {n}");
             assert!(
-                (c.trapped + c.sliding - blocked).abs() < 2e-5,
-                "n {n}: blocked"
+                (c.trapped + c.sliding - enc.blocked_exact(n)).abs() < 2e-5,
+                "n {n}"
+            );
+            assert!(
+                (enc.occupied.at(n) - enc.occupied_exact(n)).abs() < 2e-5,
+                "n {n}"
+            );
+        }
+        assert_eq!(enc.rim_crowd(0.0, 0.0).trapped, 0.0);
+    }
+
+    #[test]
+    fn trapped_robots_fill_the_pockets() {
+        let enc = encounters();
+        let n = 10.0;
+        let empty = enc.trapped_share(n, 0.0);
+        let one = enc.trapped_share(n, 1.0);
+        assert!(one < empty && one > 0.0);
+        // Enough of them leave no pocket free; the blocked share stays.
+        assert_eq!(enc.trapped_share(n, 15.0), 0.0);
+        let full = enc.rim_crowd(n, 15.0);
+        assert!((full.sliding - enc.blocked_exact(n)).abs() < 2e-5);
+    }
+
+    #[test]
+    fn trapped_robots_avoid_about_once_a_side_step() {
+        // Each bounce is a side-step of side_step_time, cut short when it
+        // runs into the other neighbour, plus the way back: between half
+        // and twice the side-step rate.
+        let cfg = Config::default();
+        let enc = encounters();
+        for n in [3.0, 8.0, 12.0] {
+            let r = enc.trapped_rate(n);
+            assert!(
+                r > 0.5 / cfg.side_step_time && r < 2.0 / cfg.side_step_time,
+                "n {n}: {r}"
             );
         }
     }

@@ -252,7 +252,7 @@ pub fn run(cfg: &Config, policy: PolicyKind, setup: &Setup, stride: usize, seed:
                 Step::AtRim => {
                     contacts += 1;
                     let p = if *congestion {
-                        enc.trapped_share(standing as f64)
+                        enc.trapped_share(standing as f64, trapped.len() as f64)
                     } else {
                         0.0
                     };
@@ -298,12 +298,12 @@ pub fn run(cfg: &Config, policy: PolicyKind, setup: &Setup, stride: usize, seed:
                 searching as f64,
                 exiting as f64,
                 standing as f64,
-            ) + enc.trapped_rate() * trapped_now as f64)
+            ) + enc.trapped_rate(standing as f64) * trapped_now as f64)
             + enc.at_nest(
-                last_departures.0 as f64,
-                last_departures.1 as f64,
+                (last_departures.0 as f64, last_departures.1 as f64),
                 contacts as f64,
                 standing as f64,
+                trapped_now as f64,
             );
         let avoid = if expected > 0.0 {
             Poisson::new(expected)

@@ -29,6 +29,7 @@ pub mod future;
 pub mod geometry;
 pub mod harvest;
 pub mod noise;
+pub mod pocket;
 pub mod solver;
 pub mod steady;
 pub mod trip;

@@ -59,8 +59,10 @@ pub struct Feedback {
     /// The traffic that shapes the items' layout (`harvest`).
     pub traffic: Traffic,
     /// Robots standing at the rim (Wait and Deposit): the crowd that
-    /// delays arrivals and sends leaving robots back.
+    /// delays arrivals and sends leaving robots back; and the arrivals
+    /// trapped in its pockets.
     pub standing: f64,
+    pub trapped: f64,
 }
 
 /// Fixed-point iterations for the self-consistent sighting rate, and the
@@ -239,6 +241,7 @@ pub fn solve(cfg: &Config, policy: PolicyKind, opts: Options) -> Solution {
         }
         if opts.congestion {
             next.standing = steady.standing;
+            next.trapped = steady.trapped;
         }
         let change = ((next.traffic.departures - fb.traffic.departures)
             / steady.departures.max(1e-9))
@@ -253,6 +256,7 @@ pub fn solve(cfg: &Config, policy: PolicyKind, opts: Options) -> Solution {
                 roaming: mix(fb.traffic.roaming, next.traffic.roaming),
             },
             standing: mix(fb.standing, next.standing),
+            trapped: mix(fb.trapped, next.trapped),
         };
         if change <= TOLERANCE {
             break;
@@ -332,8 +336,8 @@ fn integrate(
         rates: Rates {
             find_rate_uniform: harvest::uniform_rate(cfg, laws),
             find_rate: legs.search.mean_rate(60.0, dt),
-            arrival_delay_s: enc.per_arrival(fb.standing) * cfg.side_step_time,
-            trapped_share: enc.trapped_share(fb.standing),
+            arrival_delay_s: enc.per_arrival(fb.standing, fb.trapped) * cfg.side_step_time,
+            trapped_share: enc.trapped_share(fb.standing, fb.trapped),
             trap_s: 0.0,
             iterations: 1,
             trip_success: from_rim.success(),
@@ -375,15 +379,15 @@ fn integrate(
         let trapped = trapped_loaded + trapped_empty;
         let contacts = now_[LOADED_AT_RIM] + now_[EMPTY_AT_RIM];
         let avoid = dt * enc.rate(before[MOBILE], before[SEARCHING], before[EXITING], standing)
-            + enc.at_nest(last.rim, last.start, contacts, standing)
-            + dt * enc.trapped_rate() * trapped;
+            + enc.at_nest((last.rim, last.start), contacts, standing, trapped)
+            + dt * enc.trapped_rate(standing) * trapped;
 
         // The rim traps a share of the arrivals; a trapped robot is freed
         // when one of the two waiting robots beside it leaves, each at the
         // waiting robots' rate of leaving (last tick's departures from the
         // rim over the robots that waited there).
         let p_trap = if opts.congestion {
-            enc.trapped_share(standing)
+            enc.trapped_share(standing, trapped)
         } else {
             0.0
         };

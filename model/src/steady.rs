@@ -65,7 +65,7 @@ impl Steady {
             // contraction (p / 2 < 1), a few rounds converge.
             let mut waiting = free;
             for _ in 0..100 {
-                let p = enc.trapped_share(waiting + depositing);
+                let p = enc.trapped_share(waiting + depositing, free - waiting);
                 let next = free / (1.0 + 0.5 * p);
                 let done = (next - waiting).abs() < 1e-12;
                 waiting = next;
@@ -113,8 +113,8 @@ impl Steady {
     pub fn avoidances(&self, enc: &Encounters) -> f64 {
         let d = self.departures;
         enc.rate(self.mobile, self.searching, self.exiting, self.standing)
-            + enc.at_nest(d, 0.0, d, self.standing)
-            + enc.trapped_rate() * self.trapped
+            + enc.at_nest((d, 0.0), d, self.standing, self.trapped)
+            + enc.trapped_rate(self.standing) * self.trapped
     }
 }
 

@@ -62,7 +62,7 @@ impl TripLegs {
         let enc = Encounters::new(cfg, laws);
         // Each side-step of an arrival that slides past the crowd takes
         // `side_step_time`; the trapped ones are held by the solver.
-        let arrival_delay = enc.per_arrival(fb.standing) * cfg.side_step_time;
+        let arrival_delay = enc.per_arrival(fb.standing, fb.trapped) * cfg.side_step_time;
         Self {
             exit_rim: rim_exit(laws, enc.rim_reflection(fb.standing)),
             exit_start: laws.exit_start.clone(),

@@ -17,8 +17,12 @@ use std::collections::BTreeMap;
 
 /// Samples of the model's finite version (`finite`) behind its
 /// fluctuation measures (V_f), whatever the size of the simulated ensemble:
-/// the model's prediction should not depend on what it is compared with.
-pub const FINITE_SAMPLES: usize = 200;
+/// the model's prediction should not depend on what it is compared with,
+/// and its own sampling error should be small beside the ensemble's
+/// interval: with a run-to-run sd of V_f of 0.17-0.65, 1000 samples give
+/// a standard error of 0.005-0.02, against 99 % half-widths of 0.04-0.14
+/// for 200 simulated runs.
+pub const FINITE_SAMPLES: usize = 1000;
 
 /// Mean and two-sided interval of a sample.
 #[derive(Clone, Debug, Serialize)]

@@ -1,7 +1,7 @@
 //! The mean-field model against simulated ensembles (issue 5).
 //!
 //! Sample: for each fixture (paper-L4, paper-L3) and policy (RTSM, ARTM),
-//! 200 kernel runs with seeds 1..=200, and 200 samples of the model's
+//! 200 kernel runs with seeds 1..=200, and 1000 samples of the model's
 //! finite-swarm version. Statistics, each computed by
 //! `model::validation::compare` exactly as `analysis meanfield` prints it:
 //! - occupancy error per state: the time average (one point per second)
@@ -184,7 +184,7 @@ const DEPHASED_VS_FINITE: f64 = 0.07;
 #[test]
 fn dephased_curves_match_the_finite_swarm() {
     // A check of the phase-diffusion derivation that does not involve the
-    // kernel: the same rates, sampled for 15 robots (200 samples), have an
+    // kernel: the same rates, sampled for 15 robots (1000 samples), have an
     // ensemble mean the dephased curves must follow in every state. Measured
     // today: 0.019-0.037 N_T for Wait and Search; the in-phase curves are
     // up to 0.226 N_T away.
