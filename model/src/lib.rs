@@ -6,11 +6,17 @@
 //! ARTM and FRTM, from the very parameters the simulator uses. Every rate
 //! is derived from geometry (docs/model.md §13); none is fitted to
 //! simulation output. The policies' formulas are `kernel::allocation`'s.
+//! Its V_f (eq. 9), a measure of each run's fluctuations rather than of
+//! the mean, comes from [`finite`], the same rates sampled for N_T abstract
+//! robots (docs/model.md §13.4).
 //!
 //! Module map, one concept each:
 //! - [`geometry`]: travel-time laws by quadrature over the arena.
 //! - [`trip`]: one trip's state law by age.
-//! - [`encounter`]: avoidance rates from kinetic theory.
+//! - [`encounter`]: avoidance rates from kinetic theory, and the crowd on
+//!   the nest's rim (who side-steps past it, who is trapped in it).
+//! - [`pocket`]: one arrival trapped between two standing robots, followed
+//!   with the controller's rules.
 //! - [`harvest`]: the sighting rate, items near the nest being taken first.
 //! - [`classes`]: exponent and threshold classes; ARTM's transfer matrix.
 //! - [`dephase`]: one run's curve averaged over the runs' clock spread.
