@@ -373,8 +373,13 @@ pub fn run(cfg: &Config, policy: PolicyKind, setup: &Setup, stride: usize, seed:
                     plan.push((home, Step::AtRim));
                     plan
                 } else {
-                    let home = legs.timeout + homing.sample(&mut rng.trips);
-                    vec![(legs.timeout, Step::To(State::Return)), (home, Step::AtRim)]
+                    let home = if rng.trips.random::<f64>() < legs.homing_inside {
+                        // T2 ends inside the nest: in at once.
+                        (legs.timeout, Step::Arrive)
+                    } else {
+                        (legs.timeout + homing.sample(&mut rng.trips), Step::AtRim)
+                    };
+                    vec![(legs.timeout, Step::To(State::Return)), home]
                 };
                 counts[State::Wait.index()] -= 1;
                 counts[State::Search.index()] += 1;

@@ -140,7 +140,7 @@ pub struct Solution {
 
 /// The quantities the equations read back from the departures so far,
 /// as channels of one [`Future`].
-const CHANNELS: usize = 5;
+const CHANNELS: usize = 6;
 /// Reaching the rim with an item, and empty-handed.
 const LOADED_AT_RIM: usize = 0;
 const EMPTY_AT_RIM: usize = 1;
@@ -150,6 +150,8 @@ const SEARCHING: usize = 2;
 const MOBILE: usize = 3;
 /// Searchers still crossing the nest on their way out.
 const EXITING: usize = 4;
+/// Searchers whose T2 ends inside the nest: in at once, no rim.
+const EMPTY_INSIDE: usize = 5;
 
 /// A trip's kernels as [`Future`] channels.
 fn packed(k: &TripKernels) -> Vec<[f64; CHANNELS]> {
@@ -158,6 +160,7 @@ fn packed(k: &TripKernels) -> Vec<[f64; CHANNELS]> {
             let mut row = [0.0; CHANNELS];
             row[LOADED_AT_RIM] = k.loaded_at_rim[a];
             row[EMPTY_AT_RIM] = k.empty_at_rim[a];
+            row[EMPTY_INSIDE] = k.empty_inside[a];
             row[SEARCHING] = k.occupancy[State::Search.index()][a];
             row[EXITING] = k.exiting[a];
             row[MOBILE] = State::ALL
@@ -400,7 +403,7 @@ fn integrate(
         trapped_loaded += p_trap * now_[LOADED_AT_RIM] - free_loaded;
         trapped_empty += p_trap * now_[EMPTY_AT_RIM] - free_empty;
         let to_deposit = (1.0 - p_trap) * now_[LOADED_AT_RIM] + free_loaded;
-        let empty_home = (1.0 - p_trap) * now_[EMPTY_AT_RIM] + free_empty;
+        let empty_home = (1.0 - p_trap) * now_[EMPTY_AT_RIM] + free_empty + now_[EMPTY_INSIDE];
         // A robot that reached the nest at t_k is credited deposit_time later.
         let credit = if legs.deposit == 0 {
             to_deposit

@@ -11,8 +11,9 @@
 //! where A is the avoidance rate of `encounter` at the occupancies D T_x.
 //! At the rim a share p of the D arrivals per second is trapped between
 //! two standing robots until one of the N_w waiting ones next to it leaves
-//! (rate 2 D / N_w), so p D N_w / (2 D) = p N_w / 2 robots are trapped on
-//! average, whatever D: they are out (they pay) but not on a leg.
+//! (rate 2 D / N_w), so p D_rim N_w / (2 D) robots are trapped on average
+//! (D_rim: the trips that end at the rim, not inside the nest), whatever
+//! D: they are out (they pay) but not on a leg.
 //! This fixes the traffic (trips per second, searchers, standing robots)
 //! that shapes the items' layout and the crowd at the rim, without
 //! integrating the equations: the self-consistent rates are solved for
@@ -40,6 +41,8 @@ pub struct Steady {
     /// Robots in Wait, and arrivals trapped at the rim.
     pub waiting: f64,
     pub trapped: f64,
+    /// Trips per second that end at the rim.
+    pub rim_arrivals: f64,
 }
 
 impl Steady {
@@ -57,16 +60,18 @@ impl Steady {
         let search_time = time_in(State::Search);
         let exit_time = trip.exiting.iter().sum::<f64>() * dt;
         let trip_time = trip.mean_length() * dt;
+        // Trips that end at the rim (not those whose T2 ends inside the nest).
+        let at_rim = trip.loaded_at_rim.iter().sum::<f64>() + trip.empty_at_rim.iter().sum::<f64>();
         let at = |d: f64| {
             let mobile = d * mobile_time;
             let depositing = d * trip.success() * cfg.deposit_time;
             let free = (n - mobile - depositing).max(0.0);
-            // N_w = free - p N_w / 2, p at the crowd N_w + depositing: a
-            // contraction (p / 2 < 1), a few rounds converge.
+            // N_w = free - p N_w at_rim / 2, p at the crowd N_w + depositing:
+            // a contraction (p / 2 < 1), a few rounds converge.
             let mut waiting = free;
             for _ in 0..100 {
                 let p = enc.trapped_share(waiting + depositing, free - waiting);
-                let next = free / (1.0 + 0.5 * p);
+                let next = free / (1.0 + 0.5 * p * at_rim);
                 let done = (next - waiting).abs() < 1e-12;
                 waiting = next;
                 if done {
@@ -81,6 +86,7 @@ impl Steady {
                 standing: waiting + depositing,
                 waiting,
                 trapped: free - waiting,
+                rim_arrivals: d * at_rim,
             }
         };
         // Net energy per second at D trips per second: positive while the
@@ -113,7 +119,7 @@ impl Steady {
     pub fn avoidances(&self, enc: &Encounters) -> f64 {
         let d = self.departures;
         enc.rate(self.mobile, self.searching, self.exiting, self.standing)
-            + enc.at_nest((d, 0.0), d, self.standing, self.trapped)
+            + enc.at_nest((d, 0.0), self.rim_arrivals, self.standing, self.trapped)
             + enc.trapped_rate(self.standing) * self.trapped
     }
 }

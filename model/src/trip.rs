@@ -29,6 +29,10 @@ pub struct TripLegs {
     pub capture: usize,
     pub delivery: TickPmf,
     pub deposit: usize,
+    /// Searchers whose T2 ends inside the nest: they are in at once and
+    /// meet no rim (the kernel's Return leg is empty for them).
+    pub homing_inside: f64,
+    /// The way home of the others, to the rim.
     pub homing: TickPmf,
 }
 
@@ -42,6 +46,17 @@ fn rim_exit(laws: &TravelLaws, reflect: f64) -> TickPmf {
     let across = laws.crossing.retried(&laws.crossing, reflect);
     let mut p: Vec<f64> = across.p.iter().map(|x| x * (1.0 - out_at_once)).collect();
     p[0] += out_at_once;
+    TickPmf { p }
+}
+
+/// The law of a duration given that it is not zero ticks.
+fn outside(pmf: &TickPmf) -> TickPmf {
+    let rest = 1.0 - pmf.p[0];
+    if rest <= 0.0 {
+        return TickPmf::fixed(0);
+    }
+    let mut p: Vec<f64> = pmf.p.iter().map(|x| x / rest).collect();
+    p[0] = 0.0;
     TickPmf { p }
 }
 
@@ -71,7 +86,8 @@ impl TripLegs {
             capture: ticks((cfg.camera_range - touch).max(0.0) / cfg.robot_speed),
             delivery: laws.delivery.delayed(arrival_delay, dt),
             deposit: ticks(cfg.deposit_time),
-            homing: laws.homing.delayed(arrival_delay, dt),
+            homing_inside: laws.homing.p[0],
+            homing: outside(&laws.homing).delayed(arrival_delay, dt),
         }
     }
 
@@ -97,6 +113,8 @@ pub struct TripKernels {
     /// there which arrivals the crowd traps, `encounter::trapped_share`).
     pub loaded_at_rim: Vec<f64>,
     pub empty_at_rim: Vec<f64>,
+    /// Enters the nest at T2 from inside it (no rim on the way).
+    pub empty_inside: Vec<f64>,
     /// Still on the way out, inside the disc where no item can be seen
     /// (a part of Search).
     pub exiting: Vec<f64>,
@@ -178,8 +196,10 @@ impl TripKernels {
         let at_nest_loaded = convolve(&delivering, &legs.delivery);
         let credit = shift(&at_nest_loaded, legs.deposit);
         let mut homing_start = vec![0.0; len];
-        homing_start[k2] = timed_out;
+        homing_start[k2] = timed_out * (1.0 - legs.homing_inside);
         let at_nest_empty = convolve(&homing_start, &legs.homing);
+        let mut empty_inside = vec![0.0; len];
+        empty_inside[k2] = timed_out * legs.homing_inside;
 
         let mut occupancy: [Vec<f64>; 6] = Default::default();
         occupancy[State::Search.index()] = searching;
@@ -187,10 +207,8 @@ impl TripKernels {
         occupancy[State::Delivery.index()] = between(&delivering, &at_nest_loaded);
         occupancy[State::Deposit.index()] = between(&at_nest_loaded, &credit);
         occupancy[State::Return.index()] = between(&homing_start, &at_nest_empty);
-        let to_wait: Vec<f64> = credit
-            .iter()
-            .zip(&at_nest_empty)
-            .map(|(a, b)| a + b)
+        let to_wait: Vec<f64> = (0..len)
+            .map(|a| credit[a] + at_nest_empty[a] + empty_inside[a])
             .collect();
         let mut wait = vec![0.0; len];
         let mut back = 0.0;
@@ -205,6 +223,7 @@ impl TripKernels {
             credit,
             loaded_at_rim: at_nest_loaded,
             empty_at_rim: at_nest_empty,
+            empty_inside,
             exiting,
         }
     }
@@ -240,6 +259,7 @@ mod tests {
             capture: 2,
             delivery,
             deposit: 10,
+            homing_inside: 0.0,
             homing,
         }
     }

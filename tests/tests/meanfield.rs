@@ -186,7 +186,7 @@ fn dephased_curves_match_the_finite_swarm() {
     // A check of the phase-diffusion derivation that does not involve the
     // kernel: the same rates, sampled for 15 robots (1000 samples), have an
     // ensemble mean the dephased curves must follow in every state. Measured
-    // today: at most 0.024 N_T in any state and cell; the in-phase curves
+    // today: at most 0.025 N_T in any state and cell; the in-phase curves
     // are up to 0.22 N_T away.
     for c in cells() {
         let cmp = &c.comparison;
