@@ -224,52 +224,44 @@ fn v_f_inside_the_widened_interval() {
     }
 }
 
-#[test]
-fn sign_of_the_v_f_difference() {
-    // Checked in every arena where the simulated difference is significant
-    // (Welch, p < ALPHA); at least one arena must qualify.
+/// The model must give the sign of RTSM - ARTM in `measure` in every arena
+/// where the simulated difference is significant (Welch, p < ALPHA), and
+/// at least one arena must qualify.
+fn assert_sign_of_difference(
+    measure: &str,
+    sim: fn(&Comparison) -> &model::validation::Estimate,
+    model: fn(&Comparison) -> f64,
+) {
     let mut checked = 0;
     for fixture in ["paper-L4", "paper-L3"] {
         let (r, a) = (
             cell(fixture, PolicyKind::Rtsm),
             cell(fixture, PolicyKind::Artm),
         );
-        if welch_p(&r.V_f_sim, &a.V_f_sim) >= ALPHA {
+        if welch_p(sim(r), sim(a)) >= ALPHA {
             continue;
         }
         checked += 1;
-        let sim = r.V_f_sim.mean - a.V_f_sim.mean;
-        let model = r.V_f_model - a.V_f_model;
+        let (s, m) = (sim(r).mean - sim(a).mean, model(r) - model(a));
         assert_eq!(
-            sim.signum(),
-            model.signum(),
-            "{fixture}: RTSM - ARTM in V_f is {sim:.3} simulated, {model:.3} in the model"
+            s.signum(),
+            m.signum(),
+            "{fixture}: RTSM - ARTM in {measure} is {s:.3} simulated, {m:.3} in the model"
         );
     }
-    assert!(checked > 0, "no arena shows a significant V_f difference");
+    assert!(
+        checked > 0,
+        "no arena shows a significant {measure} difference"
+    );
+}
+
+#[test]
+fn sign_of_the_v_f_difference() {
+    assert_sign_of_difference("V_f", |c| &c.V_f_sim, |c| c.V_f_model);
 }
 
 #[test]
 fn sign_of_the_m_v_difference() {
-    // As for V_f: every arena where the simulated RTSM - ARTM difference in
-    // m_v (avoidances per robot) is significant, at least one.
-    let mut checked = 0;
-    for fixture in ["paper-L4", "paper-L3"] {
-        let (r, a) = (
-            cell(fixture, PolicyKind::Rtsm),
-            cell(fixture, PolicyKind::Artm),
-        );
-        if welch_p(&r.m_v_final_sim, &a.m_v_final_sim) >= ALPHA {
-            continue;
-        }
-        checked += 1;
-        let sim = r.m_v_final_sim.mean - a.m_v_final_sim.mean;
-        let model = r.m_v_final_model - a.m_v_final_model;
-        assert_eq!(
-            sim.signum(),
-            model.signum(),
-            "{fixture}: RTSM - ARTM in m_v is {sim:.2} simulated, {model:.2} in the model"
-        );
-    }
-    assert!(checked > 0, "no arena shows a significant m_v difference");
+    // m_v: avoidances per robot at the end of the mission.
+    assert_sign_of_difference("m_v", |c| &c.m_v_final_sim, |c| c.m_v_final_model);
 }
