@@ -189,6 +189,13 @@ fn pointwise(runs: &[RunCurves], get: impl Fn(&RunCurves) -> &Vec<f64>) -> Vec<E
         .collect()
 }
 
+/// The occupancy error: the time average of |curve - mean| / N_T
+/// over the common output times.
+pub fn occupancy_error(curve: &[f64], mean: &[f64], n_total: f64) -> f64 {
+    let sum: f64 = curve.iter().zip(mean).map(|(a, b)| (a - b).abs()).sum();
+    sum / curve.len().max(1) as f64 / n_total
+}
+
 /// Time-averaged |model - sim| / sim of F after [`F_ERROR_FROM`].
 fn late_relative_error(times: &[f64], model: &[f64], sim: &[Estimate]) -> f64 {
     let late: Vec<f64> = times
@@ -255,23 +262,16 @@ pub fn compare_solution(
     let (mut mean, mut lo, mut hi) = (ByState::new(), ByState::new(), ByState::new());
     let mut errors = BTreeMap::new();
     let (mut model_in_phase, mut errors_in_phase) = (ByState::new(), BTreeMap::new());
-    let occupancy_error = |m: &[f64], est: &[Estimate]| {
-        m.iter()
-            .zip(est)
-            .map(|(x, e)| (x - e.mean).abs())
-            .sum::<f64>()
-            / m.len() as f64
-            / n_total
-    };
     for s in State::ALL {
         let est = pointwise(&sims, |r| &r.occupancy[s.index()]);
+        let sim: Vec<f64> = est.iter().map(|e| e.mean).collect();
         let m = solution.occupancy[s.index()].clone();
-        errors.insert(s.name(), occupancy_error(&m, &est));
+        errors.insert(s.name(), occupancy_error(&m, &sim, n_total));
         model.insert(s.name(), m);
         let m = solution.occupancy_in_phase[s.index()].clone();
-        errors_in_phase.insert(s.name(), occupancy_error(&m, &est));
+        errors_in_phase.insert(s.name(), occupancy_error(&m, &sim, n_total));
         model_in_phase.insert(s.name(), m);
-        mean.insert(s.name(), est.iter().map(|e| e.mean).collect());
+        mean.insert(s.name(), sim);
         lo.insert(s.name(), est.iter().map(|e| e.ci95[0]).collect());
         hi.insert(s.name(), est.iter().map(|e| e.ci95[1]).collect());
     }
@@ -291,11 +291,7 @@ pub fn compare_solution(
             .iter()
             .map(|e| e.mean)
             .collect();
-        let sim = &mean[s.name()];
-        let err = fin.iter().zip(sim).map(|(a, b)| (a - b).abs()).sum::<f64>()
-            / fin.len() as f64
-            / n_total;
-        errors_finite.insert(s.name(), err);
+        errors_finite.insert(s.name(), occupancy_error(&fin, &mean[s.name()], n_total));
         finite_mean.insert(s.name(), fin);
     }
     let finite_food: Vec<f64> = pointwise(&finite, |r| &r.food)

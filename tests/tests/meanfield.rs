@@ -23,7 +23,7 @@
 //! The tests below assert every criterion in every cell.
 
 use kernel::{Config, PolicyKind};
-use model::validation::{compare, Comparison};
+use model::validation::{compare, occupancy_error, Comparison};
 use statrs::distribution::{ContinuousCDF, StudentsT};
 use std::sync::OnceLock;
 use swarm_tests::fixture;
@@ -192,9 +192,7 @@ fn dephased_curves_match_the_finite_swarm() {
         let cmp = &c.comparison;
         let n_total: f64 = STATES.iter().map(|s| cmp.model[*s][0]).sum();
         for state in STATES {
-            let (m, f) = (&cmp.model[state], &cmp.finite_mean[state]);
-            let gap =
-                m.iter().zip(f).map(|(a, b)| (a - b).abs()).sum::<f64>() / m.len() as f64 / n_total;
+            let gap = occupancy_error(&cmp.model[state], &cmp.finite_mean[state], n_total);
             assert!(
                 gap <= DEPHASED_VS_FINITE,
                 "{} {} {state}: dephased curve {gap:.3} N_T from the finite swarm",
