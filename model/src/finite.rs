@@ -139,9 +139,10 @@ impl Setup {
     /// arrivals if `congestion`.
     pub fn new(cfg: &Config, fb: Feedback, congestion: bool) -> Self {
         let laws = TravelLaws::new(cfg);
-        let legs = TripLegs::new(cfg, &laws, fb);
+        let enc = Encounters::new(cfg, &laws);
+        let legs = TripLegs::new(cfg, &laws, &enc, fb);
         Self {
-            enc: Encounters::new(cfg, &laws),
+            enc,
             exit_rim: Draw::new(&legs.exit_rim),
             exit_start: Draw::new(&legs.exit_start),
             delivery: Draw::new(&legs.delivery),

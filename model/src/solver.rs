@@ -231,7 +231,7 @@ pub fn solve(cfg: &Config, policy: PolicyKind, opts: Options) -> Solution {
     let mut steady = Steady::default();
     while iterations < MAX_ITERATIONS {
         iterations += 1;
-        let legs = TripLegs::new(cfg, &laws, fb);
+        let legs = TripLegs::new(cfg, &laws, &enc, fb);
         steady = Steady::new(cfg, &enc, &TripKernels::new(&legs, Start::Rim));
         let mut next = fb;
         if opts.depletion {
@@ -265,7 +265,7 @@ pub fn solve(cfg: &Config, policy: PolicyKind, opts: Options) -> Solution {
             break;
         }
     }
-    let mut sol = integrate(cfg, policy, opts, &laws, fb);
+    let mut sol = integrate(cfg, policy, opts, (&laws, &enc), fb);
     sol.rates.iterations = iterations;
     // A trapped robot waits for one of the two beside it to leave, each at
     // rate D / N_w.
@@ -279,15 +279,14 @@ fn integrate(
     cfg: &Config,
     policy: PolicyKind,
     opts: Options,
-    laws: &TravelLaws,
+    (laws, enc): (&TravelLaws, &Encounters),
     fb: Feedback,
 ) -> Solution {
     let dt = cfg.control_period;
     let n_total = cfg.n_robots as f64;
     let steps = cfg.mission_steps as usize;
     let stride = opts.stride.max(1) as usize;
-    let enc = Encounters::new(cfg, laws);
-    let legs = TripLegs::new(cfg, laws, fb);
+    let legs = TripLegs::new(cfg, laws, enc, fb);
     let from_rim = TripKernels::new(&legs, Start::Rim);
     let from_start = TripKernels::new(&legs, Start::Lattice);
 

@@ -136,7 +136,7 @@ mod tests {
         let cfg = Config::default();
         let laws = TravelLaws::new(&cfg);
         let enc = Encounters::new(&cfg, &laws);
-        let legs = TripLegs::new(&cfg, &laws, Feedback::default());
+        let legs = TripLegs::new(&cfg, &laws, &enc, Feedback::default());
         let trip = TripKernels::new(&legs, Start::Rim);
         let s = Steady::new(&cfg, &enc, &trip);
         let dt = cfg.control_period;

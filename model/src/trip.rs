@@ -69,12 +69,13 @@ pub enum Start {
 
 impl TripLegs {
     /// The legs of `cfg`, with the self-consistent item layout and crowd at
-    /// the rim of `fb`. Every duration is rounded to whole ticks.
-    pub fn new(cfg: &Config, laws: &TravelLaws, fb: Feedback) -> Self {
+    /// the rim of `fb`, and the rim's encounters `enc` (built once by the
+    /// caller: its tables are not free). Every duration is rounded to whole
+    /// ticks.
+    pub fn new(cfg: &Config, laws: &TravelLaws, enc: &Encounters, fb: Feedback) -> Self {
         let dt = cfg.control_period;
         let touch = cfg.robot_radius + cfg.food_radius;
         let ticks = |seconds: f64| (seconds / dt).round().max(0.0) as usize;
-        let enc = Encounters::new(cfg, laws);
         // Each side-step of an arrival that slides past the crowd takes
         // `side_step_time`; the trapped ones are held by the solver.
         let arrival_delay = enc.per_arrival(fb.standing, fb.trapped) * cfg.side_step_time;
