@@ -18,7 +18,7 @@ use crate::event_queue::Event;
 use crate::geometry::Vec2;
 use crate::heading::{self, allowed};
 use crate::sim::Sim;
-use crate::trace::{EventKind, EventRecord, FoodRecord, Record, Segment};
+use crate::trace::{EventKind, EventRecord, FoodRecord, Record, ReportRecord};
 use crate::world::{Maneuver, State};
 use rand::Rng;
 
@@ -50,6 +50,13 @@ impl Sim<'_> {
                 self.set_motion(i, Vec2::zeros(), next, Maneuver::Cruise);
                 let r = &mut self.world.robots[i];
                 let report = std::mem::take(&mut r.unreported);
+                if self.trace.enabled() {
+                    self.trace.write(&Record::Report(ReportRecord {
+                        t,
+                        robot: i,
+                        count: report,
+                    }));
+                }
                 // A report only raises thresholds (the `Policy` contract),
                 // so the decision box still holds whatever it changed.
                 self.policy.on_report(i, report, t);
@@ -254,17 +261,12 @@ impl Sim<'_> {
         }
         let old_state = r.state;
         if self.trace.enabled() {
-            let seg = Segment {
-                robot: i,
-                t0: r.seg_t0,
-                t1: t,
-                p0: [r.seg_p0.x, r.seg_p0.y],
-                v: [r.v.x, r.v.y],
-                state: r.state,
-            };
-            self.trace.write(&Record::Segment(seg));
+            self.trace.write(&Record::Segment(r.segment(i, t)));
         }
         let p = r.pos(t);
+        if v != Vec2::zeros() {
+            r.heading = v.y.atan2(v.x);
+        }
         r.p = p;
         r.t_ref = t;
         r.seg_t0 = t;

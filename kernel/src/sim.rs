@@ -19,7 +19,9 @@ use crate::energy::Ledger;
 use crate::event_queue::{Calendar, Event, EventKey};
 use crate::grid::Grid;
 use crate::metrics::{energy_efficiency, mean_avoidances, Occupancy, Series, TickSampler};
-use crate::trace::{FoodRecord, Header, Record, Segment, Summary, TraceSink, VERSION};
+use crate::trace::{
+    FoodRecord, Header, LedgerParams, Record, RobotRecord, Summary, ThetaRecord, TraceSink, VERSION,
+};
 use crate::world::{State, World};
 
 /// How many events may share one instant before the run is declared Zeno
@@ -316,9 +318,53 @@ impl<'a> Sim<'a> {
                 seed,
                 policy: self.policy.name().to_string(),
                 config_hash: c.hash(),
+                ledger: Some(LedgerParams {
+                    control_period: c.control_period,
+                    food_energy: c.food_energy,
+                    initial_food: c.initial_food,
+                    desired_food: c.desired_food,
+                    buffer_food: c.buffer_food,
+                    robot_cost_per_step: c.robot_cost_per_step,
+                    swarm_cost_per_step: c.swarm_cost_per_step,
+                    avoidance_cost: c.avoidance_cost,
+                }),
+                turn_rate: None,
+                camera_range: Some(c.camera_range),
                 manifest: None,
             }));
+            for (i, r) in self.world.robots.iter().enumerate() {
+                self.trace.write(&Record::Robot(RobotRecord {
+                    robot: i,
+                    n: r.n,
+                    theta: self.policy.own_theta(i),
+                }));
+            }
         }
+    }
+
+    /// A T3 window starts now: the policy adapts (RTSM's m restarts, ARTM's
+    /// thresholds move); the trace gets the window and every changed
+    /// threshold. Returns whether the policy's state changed.
+    pub(crate) fn apply_window(&mut self) -> bool {
+        let n = self.world.robots.len();
+        let before: Vec<Option<f64>> = if self.trace.enabled() {
+            (0..n).map(|i| self.policy.own_theta(i)).collect()
+        } else {
+            Vec::new()
+        };
+        let changed = self.policy.on_window(self.now.t, self.ledger.food());
+        self.trace_event(crate::trace::EventKind::Window, None, None);
+        for (i, old) in before.iter().enumerate() {
+            let now = self.policy.own_theta(i);
+            if let (Some(theta), true) = (now, now != *old) {
+                self.trace.write(&Record::Theta(ThetaRecord {
+                    t: self.now.t,
+                    robot: i,
+                    theta,
+                }));
+            }
+        }
+        changed
     }
 
     /// Sets the decision box around the swarm as it is now and aims the
@@ -489,10 +535,9 @@ impl<'a> Sim<'a> {
             match event {
                 Event::MissionEnd => return Ok(()),
                 Event::Window { index } => {
-                    if self.policy.on_window(key.t, self.ledger.food()) {
+                    if self.apply_window() {
                         self.box_invalid = true;
                     }
-                    self.trace_event(crate::trace::EventKind::Window, None, None);
                     self.schedule_window(index + 1);
                 }
                 Event::FoodLevel => {
@@ -602,17 +647,8 @@ impl<'a> Sim<'a> {
     fn finish(mut self) -> RunResult {
         let end = self.cfg.duration();
         if self.trace.enabled() {
-            for i in 0..self.world.robots.len() {
-                let r = &self.world.robots[i];
-                let seg = Segment {
-                    robot: i,
-                    t0: r.seg_t0,
-                    t1: end,
-                    p0: [r.seg_p0.x, r.seg_p0.y],
-                    v: [r.v.x, r.v.y],
-                    state: r.state,
-                };
-                self.trace.write(&Record::Segment(seg));
+            for (i, r) in self.world.robots.iter().enumerate() {
+                self.trace.write(&Record::Segment(r.segment(i, end)));
             }
             for f in &self.world.food {
                 self.trace.write(&Record::Food(FoodRecord {

@@ -58,8 +58,7 @@ impl Sim<'_> {
             {
                 self.step_decisions(next_tick);
                 if next_tick == next_window * self.cfg.t3_steps {
-                    self.policy.on_window(t, self.ledger.food());
-                    self.trace_event(crate::trace::EventKind::Window, None, None);
+                    self.apply_window();
                     next_window += 1;
                 }
                 next_tick += 1;

@@ -1,5 +1,10 @@
 //! The trace: a run written as JSON Lines, one record a line, `"type"` first
-//! (design.md section 6; a public interface, version 1).
+//! (design.md section 6; a public interface). The kernel writes version 2:
+//! version 1's records plus each segment's heading and in-place rotation,
+//! the ledger's parameters in the header, and three optional records (each
+//! robot's exponent n, threshold changes, reports to the nest). Version 1
+//! traces still parse; records of a type this reader does not know are
+//! skipped, as the contract asks.
 //!
 //! Records are written as they become final: a segment when its robot next
 //! changes motion or state, a food record when its item is taken (the rest
@@ -9,7 +14,10 @@
 use serde::{Deserialize, Serialize};
 use std::io::{self, Write};
 
-pub const VERSION: u32 = 1;
+/// The version the kernel writes.
+pub const VERSION: u32 = 2;
+/// The versions readers (`parse`, `trace_check`, `analysis view`) accept.
+pub const READABLE_VERSIONS: [u32; 2] = [1, 2];
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -26,11 +34,37 @@ pub struct Header {
     pub seed: u64,
     pub policy: String,
     pub config_hash: String,
+    /// Version 2: what F(t) is made of, so a reader can rebuild the ledger
+    /// from the trace alone.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ledger: Option<LedgerParams>,
+    /// Version 2: the in-place turning rate (rad/s); null when turns are
+    /// instantaneous.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub turn_rate: Option<f64>,
+    /// Version 2: the camera's range, centre to centre (m).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub camera_range: Option<f64>,
     /// Who wrote the trace (crate version, git commit, rustc, target), when
     /// the writer was given it. Build facts only: everything that decides
     /// the run is in the fields above.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub manifest: Option<BuildManifest>,
+}
+
+/// The ledger's parameters (docs/model.md section 7), copied from the
+/// config into a version-2 header.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LedgerParams {
+    pub control_period: f64,
+    pub food_energy: f64,
+    pub initial_food: f64,
+    pub desired_food: f64,
+    pub buffer_food: f64,
+    pub robot_cost_per_step: f64,
+    pub swarm_cost_per_step: f64,
+    pub avoidance_cost: f64,
 }
 
 /// The build that wrote a trace.
@@ -43,7 +77,9 @@ pub struct BuildManifest {
     pub target: String,
 }
 
-/// A piece of one robot's trajectory: position `p0 + v (t - t0)` on `[t0, t1]`.
+/// A piece of one robot's trajectory: position `p0 + v (t - t0)` on `[t0, t1]`,
+/// and (version 2) heading `heading + omega (t - t0)`: a robot either
+/// translates (`omega` = 0) or rotates in place (`v` = 0), or stands.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Segment {
@@ -53,6 +89,48 @@ pub struct Segment {
     pub p0: [f64; 2],
     pub v: [f64; 2],
     pub state: crate::world::State,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub heading: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub omega: Option<f64>,
+}
+
+impl Segment {
+    /// Heading at `t` (radians, not wrapped), if the trace has headings.
+    pub fn heading_at(&self, t: f64) -> Option<f64> {
+        Some(self.heading? + self.omega.unwrap_or(0.0) * (t - self.t0))
+    }
+}
+
+/// Version 2, one per robot after the header: what the policy gave it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotRecord {
+    pub robot: usize,
+    /// Response exponent n of eqs. 6 and 8.
+    pub n: u32,
+    /// Its own threshold at t = 0 (ARTM, FRTM); null when theta is the
+    /// swarm's (RTSM's eq. 5, rebuilt from N_w and the reports).
+    pub theta: Option<f64>,
+}
+
+/// Version 2: a robot's own threshold changed (ARTM at a T3 window).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ThetaRecord {
+    pub t: f64,
+    pub robot: usize,
+    pub theta: f64,
+}
+
+/// Version 2: a robot arriving in the nest reported `count` avoidances
+/// (RTSM's m of eq. 5 is their sum over the current T3 window).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReportRecord {
+    pub t: f64,
+    pub robot: usize,
+    pub count: u64,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -119,6 +197,13 @@ pub enum Record {
     Food(FoodRecord),
     Event(EventRecord),
     Summary(Summary),
+    Robot(RobotRecord),
+    Theta(ThetaRecord),
+    Report(ReportRecord),
+    /// A record of a type this reader does not know (a later version's
+    /// optional record): parsed, and ignored.
+    #[serde(other)]
+    Unknown,
 }
 
 /// Where the kernel sends trace records.
@@ -202,12 +287,20 @@ impl<W: Write> TraceSink for JsonLines<W> {
 }
 
 /// Parses a whole trace.
+/// Parses a whole trace, version 1 or 2, dropping records of unknown types.
 pub fn parse(text: &str) -> Result<Vec<Record>, String> {
-    text.lines()
-        .enumerate()
-        .filter(|(_, l)| !l.trim().is_empty())
-        .map(|(i, l)| serde_json::from_str(l).map_err(|e| format!("trace line {}: {e}", i + 1)))
-        .collect()
+    let mut out = Vec::new();
+    for (i, l) in text.lines().enumerate() {
+        if l.trim().is_empty() {
+            continue;
+        }
+        match serde_json::from_str(l) {
+            Ok(Record::Unknown) => {}
+            Ok(r) => out.push(r),
+            Err(e) => return Err(format!("trace line {}: {e}", i + 1)),
+        }
+    }
+    Ok(out)
 }
 
 #[cfg(test)]
@@ -242,5 +335,27 @@ mod tests {
             s.contains(r#""V_f":1.0"#) && s.contains(r#""final_F":20.0"#),
             "{s}"
         );
+    }
+
+    #[test]
+    fn unknown_record_types_are_skipped_and_v1_segments_parse() {
+        let text = concat!(
+            r#"{"type":"segment","robot":0,"t0":0.0,"t1":1.0,"p0":[1.0,1.0],"v":[0.0,0.0],"state":"wait"}"#,
+            "\n",
+            r#"{"type":"later_record","x":1}"#,
+            "\n",
+            r#"{"type":"report","t":2.0,"robot":1,"count":3}"#,
+            "\n"
+        );
+        let r = parse(text).unwrap();
+        assert_eq!(r.len(), 2);
+        match &r[0] {
+            Record::Segment(s) => assert_eq!((s.heading, s.heading_at(0.5)), (None, None)),
+            other => panic!("{other:?}"),
+        }
+        assert!(matches!(
+            r[1],
+            Record::Report(ReportRecord { count: 3, .. })
+        ));
     }
 }

@@ -81,6 +81,7 @@ pub fn check(records: &[Record], cfg: &Config, limits: Limits) -> Result<Stats, 
             Record::Header(_) | Record::Summary(_) => {
                 errs.push("header or summary in the middle of the trace".into())
             }
+            Record::Robot(_) | Record::Theta(_) | Record::Report(_) | Record::Unknown => {}
         }
     }
     stats.segments = segs.iter().map(Vec::len).sum();
@@ -112,11 +113,11 @@ pub fn check(records: &[Record], cfg: &Config, limits: Limits) -> Result<Stats, 
 }
 
 fn check_header(h: &Header, cfg: &Config, errs: &mut Vec<String>) {
-    if h.version != crate::trace::VERSION {
+    if !crate::trace::READABLE_VERSIONS.contains(&h.version) {
         errs.push(format!(
-            "trace version {} is not {}",
+            "trace version {} is not one of {:?}",
             h.version,
-            crate::trace::VERSION
+            crate::trace::READABLE_VERSIONS
         ));
     }
     if h.config_hash != cfg.hash() {

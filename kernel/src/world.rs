@@ -108,6 +108,11 @@ pub struct Robot {
     /// Position at `t_ref`.
     pub p: Vec2,
     pub v: Vec2,
+    /// Heading at `t_ref` (radians, unwrapped), and the in-place turning
+    /// rate: heading at t is `heading + omega (t - t_ref)`. A robot either
+    /// translates (`omega` = 0) or rotates in place (`v` = 0).
+    pub heading: f64,
+    pub omega: f64,
     pub t_ref: f64,
     /// Bumped at every change of trajectory or state; predictions made by
     /// other robots about this one carry it and are stale when it differs.
@@ -139,6 +144,26 @@ impl Robot {
     #[inline]
     pub fn pos(&self, t: f64) -> Vec2 {
         self.p + self.v * (t - self.t_ref)
+    }
+
+    /// Heading at time `t` (unwrapped).
+    #[inline]
+    pub fn heading_at(&self, t: f64) -> f64 {
+        self.heading + self.omega * (t - self.t_ref)
+    }
+
+    /// The trace segment in progress, closed at `t1`.
+    pub fn segment(&self, robot: usize, t1: f64) -> crate::trace::Segment {
+        crate::trace::Segment {
+            robot,
+            t0: self.seg_t0,
+            t1,
+            p0: [self.seg_p0.x, self.seg_p0.y],
+            v: [self.v.x, self.v.y],
+            state: self.state,
+            heading: Some(self.heading),
+            omega: Some(self.omega),
+        }
     }
 }
 
@@ -175,6 +200,8 @@ impl World {
                     maneuver: Maneuver::Cruise,
                     p,
                     v: Vec2::zeros(),
+                    heading: 0.0,
+                    omega: 0.0,
                     t_ref: 0.0,
                     epoch: 0,
                     since: 0.0,

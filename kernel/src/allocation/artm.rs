@@ -72,6 +72,10 @@ impl Policy for Artm {
         p_threshold(s, self.theta[robot], n)
     }
 
+    fn own_theta(&self, robot: usize) -> Option<f64> {
+        Some(self.theta[robot])
+    }
+
     fn on_window(&mut self, _t: f64, food: f64) -> bool {
         let a = artm_activity(self.desired_food, food);
         for (theta, rng) in self.theta.iter_mut().zip(&mut self.noise) {

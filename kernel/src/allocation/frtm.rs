@@ -21,4 +21,8 @@ impl Policy for Frtm {
     fn p_forage(&self, _robot: usize, n: u32, s: f64, _obs: &Observables) -> f64 {
         p_threshold(s, self.theta, n)
     }
+
+    fn own_theta(&self, _robot: usize) -> Option<f64> {
+        Some(self.theta)
+    }
 }

@@ -92,6 +92,12 @@ pub trait Policy: Send {
         false
     }
 
+    /// The robot's own threshold, for policies that keep one per robot
+    /// (ARTM, FRTM); `None` when theta is the swarm's (RTSM, eq. 5).
+    fn own_theta(&self, _robot: usize) -> Option<f64> {
+        None
+    }
+
     /// Whether P_f reads N_w (then it must be non-decreasing in it).
     fn reads_n_wait(&self) -> bool {
         false
