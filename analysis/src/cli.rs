@@ -303,6 +303,35 @@ enum Command {
         #[arg(long)]
         json: Option<PathBuf>,
     },
+    /// The kernel beside the ARGoS reference (fixtures/argos/): V_f, E_e,
+    /// m_v and the reference's diagnostics per cell (policy, arena, camera),
+    /// each judged by the fidelity rule (exit 1 if any quantity fails).
+    Fidelity {
+        /// Kernel configs; each reference cell runs on the one with its arena side.
+        #[arg(long, default_values = ["fixtures/argos-L4.json", "fixtures/argos-L3.json"])]
+        config: Vec<PathBuf>,
+        /// Overrides applied to every config (single values, as for run).
+        #[arg(long = "set")]
+        set: Vec<String>,
+        /// Reference runs (CSV, columns as in fixtures/argos/README.md).
+        #[arg(long, default_values = ["fixtures/argos/runs-L4.csv", "fixtures/argos/runs-more.csv"])]
+        reference: Vec<PathBuf>,
+        /// Kernel runs per cell (seeds 1, 2, ...).
+        #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u64).range(2..))]
+        runs: u64,
+        /// Only cells of these policies.
+        #[arg(long, value_delimiter = ',')]
+        policy: Vec<PolicyKind>,
+        /// Only cells with this camera range (m).
+        #[arg(long)]
+        camera: Option<f64>,
+        /// Worker threads (results never depend on it).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Write every cell's comparison as JSON here (`-` for stdout).
+        #[arg(long)]
+        json: Option<PathBuf>,
+    },
     /// Checks every kernel property on a trace (exit 1 if any fails).
     Check {
         /// The config the trace was made with.
@@ -338,6 +367,49 @@ pub fn main() -> Result<(), CliError> {
         Command::Run { run, json } => cmd_run(&run, json),
         Command::Trace { run, out } => cmd_trace(&run, &out),
         Command::Check { config, trace } => cmd_check(&config, &trace),
+        Command::Fidelity {
+            config,
+            set,
+            reference,
+            runs,
+            policy,
+            camera,
+            threads,
+            json,
+        } => {
+            set_threads(threads)?;
+            let configs = config
+                .iter()
+                .map(|p| load_config_with(p, &set))
+                .collect::<Result<Vec<_>, _>>()?;
+            let refs: Vec<&Path> = reference.iter().map(PathBuf::as_path).collect();
+            let cells = crate::fidelity::load_reference(&refs).map_err(CliError::Input)?;
+            let cells: Vec<_> = cells
+                .into_iter()
+                .filter(|c| policy.is_empty() || policy.contains(&c.policy))
+                .filter(|c| camera.is_none_or(|r| c.camera_range == r))
+                .collect();
+            if cells.is_empty() {
+                return Err(CliError::Input(
+                    "--policy/--camera: no reference cell matches".into(),
+                ));
+            }
+            let reports =
+                crate::fidelity::run_cells(&cells, &configs, runs).map_err(CliError::Failed)?;
+            print!("{}", crate::fidelity::table(&reports));
+            if let Some(path) = json {
+                let text = serde_json::to_string_pretty(&reports).expect("serialisable") + "\n";
+                write_output(&path, text.as_bytes())?;
+            }
+            let failed = reports.iter().filter(|r| !r.pass()).count();
+            if failed > 0 {
+                return Err(CliError::Failed(format!(
+                    "{failed} of {} reference cells differ beyond tolerance",
+                    reports.len()
+                )));
+            }
+            Ok(())
+        }
         Command::Bench {
             json,
             max_n,
@@ -1090,6 +1162,10 @@ fn cmd_run(args: &RunArgs, json: bool) -> Result<(), CliError> {
         map.insert("seed".into(), args.seed.into());
         map.insert("config_hash".into(), cfg.hash().into());
         map.insert("stale_events".into(), res.stale_events.into());
+        map.insert(
+            "diagnostics".into(),
+            serde_json::to_value(&res.diagnostics).expect("diagnostics serialise"),
+        );
         map.insert("wall_s".into(), wall.into());
         map.insert(
             "manifest".into(),
@@ -1106,6 +1182,22 @@ fn cmd_run(args: &RunArgs, json: bool) -> Result<(), CliError> {
         println!("food delivered  {}", s.food_delivered);
         println!("avoidances      {}", s.avoidances);
         println!("final F         {:.4}", s.final_f);
+        let d = &res.diagnostics;
+        println!(
+            "trips           {} ({:.1} % delivered, mean {:.1} s)",
+            d.trips,
+            100.0 * d.success(),
+            d.mean_trip()
+        );
+        println!(
+            "time shares     Wait {:.1} %, rotating {:.1} % of moving time",
+            100.0 * d.wait_share(),
+            100.0 * d.rotating_share()
+        );
+        println!(
+            "avoidances at   nest {}, rim band {}, outside {}",
+            d.avoid_in_nest, d.avoid_rim, d.avoid_outside
+        );
         println!(
             "events          {} (+{} stale predictions)",
             s.events, res.stale_events

@@ -5,6 +5,7 @@
 
 mod audit;
 mod bench;
+mod fidelity;
 mod cli;
 mod journal;
 mod meanfield;

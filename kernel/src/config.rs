@@ -51,6 +51,33 @@ impl Default for ArtmConfig {
     }
 }
 
+/// How a robot senses obstacles and steers around them (docs/model.md
+/// section 4).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SensingModel {
+    /// The foot-bot's IR ring and the ARGoS reference's controller: a
+    /// manoeuvre starts when a front-cone ray meets a body or a wall; new
+    /// headings keep clear of every lit sensor.
+    Ir,
+    /// The idealised robot: a contact disc of reach 2r + `sensing_gap`
+    /// (approaching pairs only), new headings in the arc pointing away from
+    /// every obstacle within the awareness band.
+    Contact,
+}
+
+/// Where robots stand at t = 0.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum StartPlacement {
+    /// Uniform, non-overlapping (centre distance at least 2r +
+    /// `start_clearance`), bodies inside the nest: the ARGoS reference.
+    Random,
+    /// Distinct random sites of a hexagonal lattice of spacing
+    /// 2 (r + `sensing_gap`).
+    Lattice,
+}
+
 /// The whole world and controller. Lengths in metres, times in seconds
 /// unless the name says `_steps`, energy in the paper's units.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -66,9 +93,43 @@ pub struct Config {
     pub robot_radius: f64,
     /// Cruise speed.
     pub robot_speed: f64,
-    /// Centre-to-centre distance at which a searching robot sees food (choice).
+    /// Centre-to-centre distance at which a searching robot sees food
+    /// (the omnidirectional camera; at least the touching distance).
     pub camera_range: f64,
-    /// Gap between bodies at which an avoidance fires (choice).
+    /// Obstacle sensing and steering rules.
+    pub sensing: SensingModel,
+    /// IR ring (sensing "ir"): each sensor's ray runs from the body surface
+    /// out to this range (foot-bot: 0.1 m).
+    pub ir_range: f64,
+    /// IR ring: number of sensors, evenly spaced, the first half a spacing
+    /// off the heading (foot-bot: 24, at 7.5 + 15 k degrees).
+    pub ir_sensors: u32,
+    /// IR ring: sensors within this angle of the heading form the front
+    /// cone that starts a manoeuvre (reference: 70 degrees).
+    pub ir_front_cone_deg: f64,
+    /// IR ring: a new heading must be at least this far from every lit
+    /// sensor (reference: 75 degrees, so the front cone is clear after the turn).
+    pub ir_free_margin_deg: f64,
+    /// Distance between the wheels; in-place turns run at 2 v / wheel_axis
+    /// (foot-bot: 0.14 m, 1.43 rad/s). 0: instantaneous turns.
+    pub wheel_axis: f64,
+    /// A goal-directed robot turns in place while its goal is more than this
+    /// off its heading; within it, it steers straight at the goal (docs/model.md
+    /// section 4: the stand-in for the reference's proportional steering).
+    pub goal_rotate_deg: f64,
+    /// The ground sensors that tell the nest's floor, as offsets (m) in the
+    /// body frame (x along the heading). A robot has arrived when all of them
+    /// are on the nest (foot-bot: the four motor ground sensors at
+    /// (+-0.063, +-0.0116); one at (0, 0) is the centre crossing the rim).
+    pub ground_sensors: Vec<[f64; 2]>,
+    /// Start layout.
+    pub start_placement: StartPlacement,
+    /// Random start: smallest gap between two bodies (reference: 0.03 m).
+    pub start_clearance: f64,
+    /// A capturing robot gives up at T2 and loses its item when it leaves
+    /// camera range (the reference's Capture rules).
+    pub capture_gives_up: bool,
+    /// Sensing "contact": gap between bodies at which an avoidance fires.
     pub sensing_gap: f64,
     /// Extra distance beyond the sensing reach within which robots constrain
     /// a new heading (choice): a robot turning away from one neighbour does not
@@ -133,7 +194,23 @@ impl Default for Config {
             n_robots: 15,
             robot_radius: 0.085,
             robot_speed: 0.1,
-            camera_range: 0.07,
+            camera_range: 0.5,
+            sensing: SensingModel::Ir,
+            ir_range: 0.1,
+            ir_sensors: 24,
+            ir_front_cone_deg: 70.0,
+            ir_free_margin_deg: 75.0,
+            wheel_axis: 0.14,
+            goal_rotate_deg: 45.0,
+            ground_sensors: vec![
+                [0.063, 0.0116],
+                [-0.063, 0.0116],
+                [-0.063, -0.0116],
+                [0.063, -0.0116],
+            ],
+            start_placement: StartPlacement::Random,
+            start_clearance: 0.03,
+            capture_gives_up: true,
             sensing_gap: 0.03,
             obstacle_awareness: 0.05,
             side_step_time: 1.0,
@@ -251,16 +328,37 @@ impl Config {
         [0.5 * self.arena_side, 0.5 * self.arena_side]
     }
 
-    /// Centre-to-centre distance at which two robots sense each other.
+    /// Centre-to-centre distance at which two robots sense each other
+    /// (sensing "contact").
     pub fn sensing_reach(&self) -> f64 {
         2.0 * self.robot_radius + self.sensing_gap
     }
 
+    /// In-place turning rate (rad/s), `2 v / wheel_axis`; infinite for
+    /// instantaneous turns (`wheel_axis` = 0).
+    pub fn turn_rate(&self) -> f64 {
+        if self.wheel_axis > 0.0 {
+            2.0 * self.robot_speed / self.wheel_axis
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    /// The largest centre-to-centre distance at which two robots sense
+    /// each other or constrain each other's headings: an IR ray's tip plus
+    /// a body, or the contact reach plus the awareness band.
+    pub fn obstacle_range(&self) -> f64 {
+        match self.sensing {
+            SensingModel::Ir => 2.0 * self.robot_radius + self.ir_range,
+            SensingModel::Contact => self.sensing_reach() + self.obstacle_awareness,
+        }
+    }
+
     /// The largest centre-to-centre distance at which two things interact:
-    /// sensing reach plus obstacle awareness (headings), or camera range.
-    /// The grid's cells are never smaller (`grid`).
+    /// obstacle range, or camera range. The grid's cells are never smaller
+    /// (`grid`).
     pub fn interaction_range(&self) -> f64 {
-        (self.sensing_reach() + self.obstacle_awareness)
+        self.obstacle_range()
             .max(self.camera_range)
             .max(self.robot_radius + self.food_radius)
     }

@@ -1,31 +1,70 @@
 //! Fig. 1's state machine: what each event does to the robot it happens to.
 //!
-//! Cues, as implemented (docs/model.md gives the reasons):
+//! Cues, as implemented (docs/model.md sections 3 and 4 give the reasons):
 //! - Wait -> Search: a successful per-tick Bernoulli(P_f) draw after T1.
-//! - Search: straight legs; on a robot or wall contact a new heading drawn
-//!   uniformly among those pointing away from every obstacle in contact.
-//!   An item in camera range -> Capture; T2 since the trip began -> Return.
-//! - Capture: straight at the item; touching it grabs it -> Delivery. The
-//!   item taken by another robot first -> Search, keeping its heading.
-//! - Delivery, Return: straight at the nest centre; after an avoidance a
-//!   side-step for `side_step_time` along the allowed heading nearest the
-//!   goal. Entering the nest -> Deposit (Delivery) or Wait (Return); the
-//!   robot reports its avoidances on arrival.
+//! - Search: straight legs; on an obstacle a new heading drawn uniformly
+//!   among the free ones. An item in camera range -> Capture; T2 since the
+//!   trip began -> Return.
+//! - Capture: at the item; touching it grabs it -> Delivery. The item taken
+//!   by another robot first (or, with `capture_gives_up`, out of camera
+//!   range) -> Search; T2 without a grab (`capture_gives_up`) -> Return.
+//! - Delivery, Return: at the nest centre (the light); after an obstacle a
+//!   side-step for `side_step_time` along the free heading nearest the goal.
+//!   Arriving in the nest -> Deposit (Delivery) or Wait (Return); the robot
+//!   reports its avoidances on arrival.
 //! - Deposit: stands for `deposit_time`, the item's energy is credited, -> Wait.
-//! - No allowed heading (deadlock): stand still, try again after `deadlock_retry`.
+//! - No free heading (deadlock): stand still, try again after `deadlock_retry`.
+//!
+//! Two robots live here, chosen by `Config::sensing`:
+//! - "ir", the ARGoS reference's controller on the foot-bot's IR ring: a
+//!   manoeuvre starts when a front ray meets a body or a wall while the
+//!   robot drives (or sweeps onto one while it turns toward its goal); it
+//!   counts as an avoidance when a front ray meets a robot; new headings
+//!   keep `ir_free_margin_deg` from every lit sensor; a robot leaves the
+//!   nest on a uniformly random heading.
+//! - "contact", the idealised robot: a contact disc of reach 2r + g between
+//!   approaching robots, both of which avoid; new headings in the arc
+//!   pointing away from every obstacle within the awareness band.
+//!
+//! Either way every heading change is an in-place rotation at
+//! `Config::turn_rate` (instantaneous when `wheel_axis` is 0), except the
+//! last `goal_rotate_deg` of a turn toward a goal, which the robot steers
+//! (the stand-in for the reference's proportional steering, section 4).
 
 use crate::event_queue::Event;
 use crate::geometry::Vec2;
-use crate::heading::{self, allowed};
+use crate::heading::{self, allowed, wrap, FreeSet};
 use crate::sim::Sim;
 use crate::trace::{EventKind, EventRecord, FoodRecord, Record, ReportRecord};
-use crate::world::{Maneuver, State};
+use crate::world::{AfterTurn, Maneuver, State};
 use rand::Rng;
+use std::f64::consts::FRAC_PI_4;
+
+/// What a robot's motion is: a translation, a rotation in place, or neither.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Motion {
+    pub v: Vec2,
+    /// Heading at the start of the motion (for a translation, its direction).
+    pub heading: f64,
+    pub omega: f64,
+}
+
+/// What started a manoeuvre.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum Trigger {
+    /// A front ray, or the body, met this robot.
+    Robot(usize),
+    /// A front ray, or the body, met this wall.
+    Wall(usize),
+    /// A deadlocked robot's retry (not an avoidance).
+    Retry,
+}
 
 impl Sim<'_> {
     /// Applies a robot event to robot `i` at `self.now.t`.
     pub(crate) fn apply(&mut self, i: usize, event: Event) {
         let t = self.now.t;
+        let ir = self.ir();
         match event {
             Event::RobotContact { other, .. } => {
                 // Lower id first, whichever of the two held the prediction.
@@ -33,21 +72,63 @@ impl Sim<'_> {
                 self.avoid(a, b);
                 self.avoid(b, a);
             }
-            Event::WallContact { .. } => self.evade(i),
+            Event::BodyContact { other, .. } => {
+                // Bodies touch (only when sensing did not prevent it, mostly
+                // a capturing robot's dash): each robot driving into the
+                // other slides along it if its item is still reachable, else
+                // reacts as to a seen obstacle.
+                for (a, b) in [(i.min(other), i.max(other)), (i.max(other), i.min(other))] {
+                    let (ra, rb) = (&self.world.robots[a], &self.world.robots[b]);
+                    let n = rb.pos(t) - ra.pos(t);
+                    if ra.v.dot(&n) > 0.0 && ra.state.is_mobile() {
+                        self.diag.body_contacts += 1;
+                        if ra.state == State::Capture && self.target_reachable(a) {
+                            self.slide(a, n);
+                        } else {
+                            self.manoeuvre(a, Trigger::Robot(b));
+                        }
+                    }
+                }
+            }
+            Event::RaySees { other, reverse, .. } => {
+                let (seer, seen) = if reverse { (other, i) } else { (i, other) };
+                self.touched.push(seer);
+                self.obstacle(seer, Trigger::Robot(seen));
+            }
+            Event::RayWall { wall } => self.obstacle(i, Trigger::Wall(wall)),
+            Event::WallContact { wall } => {
+                if ir {
+                    self.diag.body_contacts += 1;
+                    self.manoeuvre(i, Trigger::Wall(wall));
+                } else {
+                    self.evade(i);
+                }
+            }
             Event::FoodSeen { slot, item } => {
                 let r = &mut self.world.robots[i];
                 r.target = Some((slot, item));
                 self.capturers[slot].push(i as u32);
                 self.set_state(i, State::Capture);
-                self.aim(i);
+                self.seek_goal(i);
             }
             Event::FoodTouched { slot, .. } => self.grab(i, slot),
+            Event::FoodOutOfRange { slot, item } => {
+                self.drop_target(i, slot);
+                self.trace_event(EventKind::Lost, Some(i), Some(item));
+                self.after_capture(i);
+            }
             Event::NestEntered => {
                 let next = match self.world.robots[i].state {
-                    State::Delivery => State::Deposit,
+                    State::Delivery => {
+                        self.diag.trips_ok += 1;
+                        State::Deposit
+                    }
                     _ => State::Wait,
                 };
-                self.set_motion(i, Vec2::zeros(), next, Maneuver::Cruise);
+                let r = &self.world.robots[i];
+                self.diag.trips_ended += 1;
+                self.diag.trip_time += t - r.trip_start;
+                self.stand(i, next, Maneuver::Cruise);
                 let r = &mut self.world.robots[i];
                 let report = std::mem::take(&mut r.unreported);
                 if self.trace.enabled() {
@@ -61,34 +142,58 @@ impl Sim<'_> {
                 // so the decision box still holds whatever it changed.
                 self.policy.on_report(i, report, t);
             }
+            Event::TurnEnd => {
+                if let Maneuver::Turn { target, then, .. } = self.world.robots[i].maneuver {
+                    self.after_turn(i, then, wrap(target));
+                }
+            }
             Event::SideStepEnd => {
                 self.world.robots[i].maneuver = Maneuver::Cruise;
-                self.aim(i);
+                self.seek_goal(i);
             }
             Event::Retry => {
                 self.world.robots[i].maneuver = Maneuver::Cruise;
-                self.evade(i);
+                if ir {
+                    self.retry(i);
+                } else {
+                    self.evade(i);
+                }
             }
             Event::SearchTimeout => {
+                let r = &self.world.robots[i];
+                if let (State::Capture, Some((slot, _))) = (r.state, r.target) {
+                    // Giving up the item is Fig. 1's Capture -> Search, at
+                    // the instant Search times out.
+                    self.drop_target(i, slot);
+                    self.set_state(i, State::Search);
+                }
                 self.trace_event(EventKind::Timeout, Some(i), None);
                 self.set_state(i, State::Return);
-                self.aim(i);
+                self.seek_goal(i);
             }
             Event::DepositDone => {
                 self.ledger.credit_item();
                 self.inputs_changed = true;
                 self.trace_event(EventKind::Deposit, Some(i), None);
                 self.world.robots[i].carrying = None;
-                self.set_motion(i, Vec2::zeros(), State::Wait, Maneuver::Cruise);
+                self.stand(i, State::Wait, Maneuver::Cruise);
                 if self.cfg.abort_above_buffer && self.ledger.food() > self.cfg.buffer_food {
                     self.abort_searches();
                 }
             }
             Event::Decision { .. } => {
                 self.trace_event(EventKind::Decision, Some(i), None);
+                self.diag.trips += 1;
                 self.world.robots[i].trip_start = t;
                 self.set_state(i, State::Search);
-                self.evade(i);
+                if ir {
+                    // The reference leaves on a uniformly random heading
+                    // (an in-place turn), then looks ahead.
+                    let u: f64 = self.world.robots[i].heading_rng.random();
+                    self.turn(i, wrap(std::f64::consts::TAU * u), AfterTurn::Walk);
+                } else {
+                    self.evade(i);
+                }
             }
             Event::CellCross { .. }
             | Event::Window { .. }
@@ -99,21 +204,22 @@ impl Sim<'_> {
         }
     }
 
+    pub(crate) fn ir(&self) -> bool {
+        self.cfg.sensing == crate::config::SensingModel::Ir
+    }
+
+    // ----- The idealised contact robot -----
+
     /// Robot `i` senses robot `other`: if `i` is mobile it pays, counts and reacts.
     fn avoid(&mut self, i: usize, other: usize) {
         if !self.world.robots[i].state.is_mobile() {
             return;
         }
-        self.ledger.charge_avoidance();
-        self.inputs_changed = true;
-        let r = &mut self.world.robots[i];
-        r.avoidances += 1;
-        r.unreported += 1;
-        self.trace_event(EventKind::Avoid, Some(i), Some(other as u64));
+        self.count_avoidance(i, other);
         self.evade(i);
     }
 
-    /// New motion after an obstacle contact (or a retry): a random allowed
+    /// New heading after an obstacle contact (or a retry): a random allowed
     /// heading in Search, the allowed heading nearest the goal for a
     /// side-step otherwise; standing still if nothing is allowed, or if the
     /// robot already turned less than `min_turn_interval` ago (boxed in).
@@ -132,34 +238,299 @@ impl Sim<'_> {
                 .contact_normals(i, t, self.reach + self.cfg.obstacle_awareness, &near);
         let ok = allowed(&normals, self.cfg.heading_margin);
         let state = self.world.robots[i].state;
-        let boxed_in = t - self.world.robots[i].last_turn < self.cfg.min_turn_interval;
-        self.world.robots[i].last_turn = t;
+        let boxed_in = self.boxed_in(i);
         let choice = if boxed_in {
             None
         } else if state.is_goal_directed() {
-            heading::nearest(ok, self.goal_heading(i)).map(|h| {
-                (
-                    h,
-                    Maneuver::SideStep {
-                        until: t + self.cfg.side_step_time,
-                    },
-                )
-            })
+            heading::nearest(ok, self.goal_heading(i)).map(|h| (h, AfterTurn::SideStep))
         } else {
             let u: f64 = self.world.robots[i].heading_rng.random();
-            heading::uniform(ok, u).map(|h| (h, Maneuver::Cruise))
+            heading::uniform(ok, u).map(|h| (h, AfterTurn::Walk))
         };
         match choice {
-            Some((h, m)) => {
-                let v = heading::unit(h) * self.world.speed;
-                self.set_motion(i, v, state, m);
-            }
-            None => {
-                let until = t + self.cfg.deadlock_retry;
-                self.set_motion(i, Vec2::zeros(), state, Maneuver::Stalled { until });
-            }
+            Some((h, then)) => self.turn(i, h, then),
+            None => self.stall(i),
         }
     }
+
+    /// Whether robot `i` must stall rather than turn: with instantaneous
+    /// turns, a robot that would turn again less than `min_turn_interval`
+    /// after its last turn is boxed in (no Zeno cascade of ever shorter
+    /// legs). With finite turns every turn takes time and no guard is needed.
+    fn boxed_in(&mut self, i: usize) -> bool {
+        let t = self.now.t;
+        let r = &mut self.world.robots[i];
+        let boxed = self.turn_rate.is_infinite() && t - r.last_turn < self.cfg.min_turn_interval;
+        r.last_turn = t;
+        boxed
+    }
+
+    // ----- The reference's controller on the IR ring -----
+
+    /// A front ray of driving robot `i` met an obstacle (or, sweeping while
+    /// it turns toward its goal, swept onto one). A capturing robot that can
+    /// touch its item before anything it sees goes for it; anyone else
+    /// manoeuvres.
+    fn obstacle(&mut self, i: usize, trigger: Trigger) {
+        if self.world.robots[i].state == State::Capture && self.target_reachable(i) {
+            self.dash(i);
+        } else {
+            self.manoeuvre(i, trigger);
+        }
+    }
+
+    /// The onset of an obstacle manoeuvre (not counted on a retry): read the
+    /// ring, pay and count an avoidance if a front ray meets a robot, and
+    /// turn to a free heading (uniform in Search, nearest the goal for a
+    /// side-step), or stall if none is free.
+    pub(crate) fn manoeuvre(&mut self, i: usize, trigger: Trigger) {
+        let t = self.now.t;
+        let (p, h) = {
+            let r = &self.world.robots[i];
+            (r.pos(t), r.heading_at(t))
+        };
+        let mut hits = self.read_ring(i);
+        if !hits.iter().any(|x| self.ring.is_front(x.sensor)) {
+            // The event found the obstacle on a front ray; rounding may hide
+            // it from the instant reading by a hair. Light the front ray
+            // nearest to it, so the manoeuvre always turns away.
+            let dir = match trigger {
+                Trigger::Robot(j) => {
+                    let d = self.world.robots[j].pos(t) - p;
+                    Some((d.y.atan2(d.x), Some(j)))
+                }
+                Trigger::Wall(w) => Some((crate::ir_ring::Ring::wall_direction(w), None)),
+                Trigger::Retry => None,
+            };
+            if let Some((dir, robot)) = dir {
+                let k = *self
+                    .ring
+                    .front
+                    .iter()
+                    .min_by(|&&a, &&b| {
+                        let da = wrap(h + self.ring.angles[a] - dir).abs();
+                        let db = wrap(h + self.ring.angles[b] - dir).abs();
+                        da.total_cmp(&db)
+                    })
+                    .expect("the front cone has a sensor");
+                hits.push(crate::ir_ring::Hit {
+                    sensor: k,
+                    distance: 0.0,
+                    robot,
+                });
+            }
+        }
+        if trigger != Trigger::Retry && self.world.robots[i].state.is_mobile() {
+            let ahead = hits
+                .iter()
+                .filter(|x| self.ring.is_front(x.sensor))
+                .filter_map(|x| x.robot.map(|j| (x.distance, j)))
+                .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            if let Some((_, j)) = ahead {
+                self.count_avoidance(i, j);
+            }
+        }
+        let lit: Vec<f64> = hits.iter().map(|x| h + self.ring.angles[x.sensor]).collect();
+        let free = FreeSet::new(&lit, self.free_margin);
+        let boxed_in = self.boxed_in(i);
+        let state = self.world.robots[i].state;
+        let choice = if boxed_in {
+            None
+        } else if state.is_goal_directed() {
+            free.nearest(self.goal_heading(i))
+                .map(|h| (h, AfterTurn::SideStep))
+        } else {
+            let u: f64 = self.world.robots[i].heading_rng.random();
+            free.uniform(u).map(|h| (h, AfterTurn::Walk))
+        };
+        match choice {
+            Some((h, then)) => self.turn(i, h, then),
+            None => self.stall(i),
+        }
+    }
+
+    /// The ring of robot `i` now, against every robot near enough to be seen.
+    fn read_ring(&self, i: usize) -> Vec<crate::ir_ring::Hit> {
+        let t = self.now.t;
+        let r = &self.world.robots[i];
+        let (p, h) = (r.pos(t), r.heading_at(t));
+        let reach2 = self.ring.reach() * self.ring.reach();
+        let mut others: Vec<(usize, Vec2)> = self
+            .grid
+            .robots_near(self.grid.robot_cell(i))
+            .filter(|&j| j != i)
+            .map(|j| (j, self.world.robots[j].pos(t)))
+            .filter(|(_, c)| (c - p).norm_squared() <= reach2 * (1.0 + 1e-12))
+            .collect();
+        others.sort_unstable_by_key(|o| o.0);
+        self.ring.read(p, h, &others, self.world.side)
+    }
+
+    /// Whether a front sensor of robot `i` is lit now.
+    fn front_lit(&self, i: usize) -> bool {
+        self.read_ring(i)
+            .iter()
+            .any(|x| self.ring.is_front(x.sensor))
+    }
+
+    /// The reference's "target reachable": a capturing robot can touch its
+    /// item before anything its ring sees in the item's direction (the item
+    /// within 45 degrees of the heading, and no lit ray within 30 degrees of
+    /// it reading less than the remaining distance plus 1 cm).
+    fn target_reachable(&self, i: usize) -> bool {
+        let t = self.now.t;
+        let r = &self.world.robots[i];
+        let Some((slot, _)) = r.target else {
+            return false;
+        };
+        let d = self.world.food[slot].p - r.pos(t);
+        let need = d.norm() - self.touch;
+        if need <= 0.0 {
+            return true;
+        }
+        let h = r.heading_at(t);
+        let bearing = wrap(d.y.atan2(d.x) - h);
+        if bearing.abs() > FRAC_PI_4 {
+            return false;
+        }
+        let window = std::f64::consts::PI / 6.0;
+        !self.read_ring(i).iter().any(|x| {
+            wrap(self.ring.angles[x.sensor] - bearing).abs() <= window && x.distance < need + 0.01
+        })
+    }
+
+    /// Straight at the item, obstacles ignored until the grab.
+    fn dash(&mut self, i: usize) {
+        let bearing = wrap(self.goal_heading(i) - self.world.robots[i].heading_at(self.now.t));
+        if bearing.abs() > self.goal_rotate && self.turn_rate.is_finite() {
+            let target = self.goal_heading(i) - bearing.signum() * self.goal_rotate;
+            self.turn(i, target, AfterTurn::Dash);
+        } else {
+            self.aim(i, Maneuver::Dash);
+        }
+    }
+
+    /// A dashing robot whose body meets another's at `toward` (from its
+    /// centre to the other's) slides along it for one control period: its
+    /// velocity loses the part pointing into the other body (the rest is
+    /// tangent, plus a millionth of the speed outward, so the bodies part at
+    /// once), its heading stays on the item. Wedged (the slide would push
+    /// into another body or a wall it touches), it stands for that period.
+    fn slide(&mut self, i: usize, toward: Vec2) {
+        let t = self.now.t;
+        let r = &self.world.robots[i];
+        let n = toward / toward.norm();
+        let tangent = r.v - n * r.v.dot(&n);
+        // A hair outward (a millionth of the speed), so rounding cannot leave
+        // the pair approaching, even head-on where the tangent part is nil.
+        let mut v = tangent - n * (1e-6 * self.world.speed);
+        let p = r.pos(t);
+        let touching = 2.0 * self.world.robot_r + crate::world::CONTACT_TOL;
+        let wedged = self
+            .grid
+            .robots_near(self.grid.robot_cell(i))
+            .filter(|&j| j != i)
+            .map(|j| self.world.robots[j].pos(t) - p)
+            .chain(
+                (0..4)
+                    .filter(|&w| {
+                        crate::geometry::wall_distance(w, self.world.side, p)
+                            <= self.world.robot_r + crate::world::CONTACT_TOL
+                    })
+                    .map(|w| -Vec2::from(crate::geometry::WALL_NORMALS[w])),
+            )
+            .any(|d| d.norm() <= touching && v.dot(&d) > 0.0);
+        if wedged {
+            v = Vec2::zeros();
+        }
+        let m = Motion {
+            v,
+            heading: wrap(r.heading_at(self.now.t)),
+            omega: 0.0,
+        };
+        let until = self.now.t + self.cfg.control_period;
+        let state = r.state;
+        self.set_motion(i, m, state, Maneuver::Slide { until });
+    }
+
+    /// A deadlocked robot tries again: if its front cone is still lit it
+    /// manoeuvres (not a new avoidance), otherwise it goes on.
+    fn retry(&mut self, i: usize) {
+        if self.front_lit(i) {
+            self.manoeuvre(i, Trigger::Retry);
+        } else if self.world.robots[i].state.is_goal_directed() {
+            self.steer_or_dash(i);
+        } else {
+            self.walk_on(i);
+        }
+    }
+
+    /// Heads for the goal after a change of task or a side-step (the
+    /// reference's goal seeking): straight for a reachable item; a
+    /// manoeuvre if the front cone is lit; otherwise steer at the goal.
+    fn seek_goal(&mut self, i: usize) {
+        if !self.ir() {
+            self.steer(i);
+            return;
+        }
+        if self.world.robots[i].state == State::Capture && self.target_reachable(i) {
+            self.dash(i);
+        } else if self.front_lit(i) {
+            let cause = self.front_cause(i);
+            self.manoeuvre(i, cause);
+        } else {
+            self.steer(i);
+        }
+    }
+
+    fn steer_or_dash(&mut self, i: usize) {
+        if self.world.robots[i].state == State::Capture && self.target_reachable(i) {
+            self.dash(i);
+        } else {
+            self.steer(i);
+        }
+    }
+
+    /// What lights robot `i`'s front cone (the nearest robot, else a wall).
+    fn front_cause(&self, i: usize) -> Trigger {
+        let hits = self.read_ring(i);
+        let front = hits.iter().filter(|x| self.ring.is_front(x.sensor));
+        match front
+            .filter_map(|x| x.robot.map(|j| (x.distance, j)))
+            .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)))
+        {
+            Some((_, j)) => Trigger::Robot(j),
+            None => Trigger::Wall(0),
+        }
+    }
+
+    /// Search goes on straight ahead (after a retry, or having lost its
+    /// item), unless its front cone is lit.
+    fn walk_on(&mut self, i: usize) {
+        if self.front_lit(i) {
+            let cause = self.front_cause(i);
+            self.manoeuvre(i, cause);
+        } else {
+            let h = wrap(self.world.robots[i].heading_at(self.now.t));
+            self.drive(i, h, Maneuver::Cruise);
+        }
+    }
+
+    /// A capturing robot lost its item (taken, or out of camera range):
+    /// back to Search, or, past T2 with `capture_gives_up`, home.
+    fn after_capture(&mut self, i: usize) {
+        let r = &self.world.robots[i];
+        let timed_out = self.cfg.capture_gives_up && self.now.t >= r.trip_start + self.t2;
+        self.set_state(i, State::Search);
+        if timed_out {
+            self.set_state(i, State::Return);
+            self.seek_goal(i);
+        } else if self.ir() {
+            self.walk_on(i);
+        }
+    }
+
+    // ----- Motion, shared by both robots -----
 
     /// Where a goal-directed robot heads: its item, or the nest centre.
     fn goal(&self, i: usize) -> Vec2 {
@@ -175,18 +546,133 @@ impl Sim<'_> {
         d.y.atan2(d.x)
     }
 
-    /// Straight at the goal (if an obstacle is in the way, the contact is
-    /// predicted at once and becomes an avoidance).
-    fn aim(&mut self, i: usize) {
-        let d = self.goal(i) - self.world.robots[i].pos(self.now.t);
-        let dist = d.norm();
-        let v = if dist > 0.0 {
-            d * (self.world.speed / dist)
+    /// Turns toward the goal while it is more than `goal_rotate_deg` off
+    /// the heading (an in-place turn that senses, in the IR robot), then
+    /// goes straight at it.
+    fn steer(&mut self, i: usize) {
+        let h = self.world.robots[i].heading_at(self.now.t);
+        let goal = self.goal_heading(i);
+        let bearing = wrap(goal - h);
+        if bearing.abs() > self.goal_rotate && self.turn_rate.is_finite() {
+            self.turn(i, goal - bearing.signum() * self.goal_rotate, AfterTurn::Goal);
         } else {
-            Vec2::zeros()
-        };
+            self.aim(i, Maneuver::Cruise);
+        }
+    }
+
+    /// Straight at the goal (an obstacle on the way is met at once by the
+    /// predictions).
+    fn aim(&mut self, i: usize, maneuver: Maneuver) {
+        let p = self.world.robots[i].pos(self.now.t);
+        let d = self.goal(i) - p;
+        let dist = d.norm();
         let state = self.world.robots[i].state;
-        self.set_motion(i, v, state, Maneuver::Cruise);
+        if dist > 0.0 {
+            let m = Motion {
+                v: d * (self.world.speed / dist),
+                heading: d.y.atan2(d.x),
+                omega: 0.0,
+            };
+            self.set_motion(i, m, state, maneuver);
+        } else {
+            self.stand(i, state, maneuver);
+        }
+    }
+
+    /// Rotates robot `i` in place to `target`, then does `then`. With
+    /// instantaneous turns (or none needed) it faces `target` at once.
+    fn turn(&mut self, i: usize, target: f64, then: AfterTurn) {
+        let t = self.now.t;
+        let h = wrap(self.world.robots[i].heading_at(t));
+        let delta = wrap(target - h);
+        if self.turn_rate.is_infinite() || delta == 0.0 {
+            self.after_turn(i, then, wrap(target));
+            return;
+        }
+        let state = self.world.robots[i].state;
+        let until = t + delta.abs() / self.turn_rate;
+        let m = Motion {
+            v: Vec2::zeros(),
+            heading: h,
+            omega: delta.signum() * self.turn_rate,
+        };
+        let target = h + delta;
+        self.set_motion(
+            i,
+            m,
+            state,
+            Maneuver::Turn {
+                target,
+                until,
+                then,
+            },
+        );
+    }
+
+    /// What robot `i` does once it faces its new heading `h` (at the end
+    /// of an in-place turn, or at once when turns are instantaneous).
+    fn after_turn(&mut self, i: usize, then: AfterTurn, h: f64) {
+        match then {
+            AfterTurn::Walk => self.drive(i, h, Maneuver::Cruise),
+            AfterTurn::SideStep => {
+                let until = self.now.t + self.cfg.side_step_time;
+                self.drive(i, h, Maneuver::SideStep { until });
+            }
+            AfterTurn::Goal => {
+                if self.ir() && self.front_lit(i) {
+                    let cause = self.front_cause(i);
+                    self.manoeuvre(i, cause);
+                } else {
+                    self.aim(i, Maneuver::Cruise);
+                }
+            }
+            AfterTurn::Dash => self.aim(i, Maneuver::Dash),
+        }
+    }
+
+    /// Drives straight on heading `h`.
+    fn drive(&mut self, i: usize, h: f64, maneuver: Maneuver) {
+        let state = self.world.robots[i].state;
+        let m = Motion {
+            v: heading::unit(h) * self.world.speed,
+            heading: h,
+            omega: 0.0,
+        };
+        self.set_motion(i, m, state, maneuver);
+    }
+
+    /// Stands still in `state`, keeping the current heading.
+    fn stand(&mut self, i: usize, state: State, maneuver: Maneuver) {
+        let h = self.world.robots[i].heading_at(self.now.t);
+        let m = Motion {
+            v: Vec2::zeros(),
+            heading: wrap(h),
+            omega: 0.0,
+        };
+        self.set_motion(i, m, state, maneuver);
+    }
+
+    /// Deadlock: stand still and try again after `deadlock_retry`.
+    fn stall(&mut self, i: usize) {
+        let until = self.now.t + self.cfg.deadlock_retry;
+        let state = self.world.robots[i].state;
+        self.stand(i, state, Maneuver::Stalled { until });
+    }
+
+    /// Robot `i` performs an avoidance of robot `other`: it pays, counts it
+    /// (m_T of eq. 11, RTSM's m once reported) and it is traced.
+    fn count_avoidance(&mut self, i: usize, other: usize) {
+        self.ledger.charge_avoidance();
+        self.inputs_changed = true;
+        let t = self.now.t;
+        let r = &mut self.world.robots[i];
+        r.avoidances += 1;
+        r.unreported += 1;
+        let dist = (r.pos(t) - self.world.nest_c).norm();
+        let state = r.state;
+        let standing = !self.world.robots[other].state.is_mobile();
+        self.diag.count_avoidance(state, dist, self.world.nest_r, standing);
+        self.trace_event(EventKind::Avoid, Some(i), Some(other as u64));
     }
 
     /// Robot `i` grabs the item in `slot`; a new one appears; robots that
@@ -212,7 +698,7 @@ impl Sim<'_> {
         r.carrying = Some(taken.id);
         r.target = None;
         self.set_state(i, State::Delivery);
-        self.aim(i);
+        self.seek_goal(i);
         let mut losers = std::mem::take(&mut self.capturers[slot]);
         losers.retain(|&j| j as usize != i);
         losers.sort_unstable();
@@ -220,7 +706,7 @@ impl Sim<'_> {
             let j = j as usize;
             self.world.robots[j].target = None;
             self.trace_event(EventKind::Lost, Some(j), Some(taken.id));
-            self.set_state(j, State::Search);
+            self.after_capture(j);
         }
         // Every searcher that could reach the new item before leaving its
         // cell may see it first.
@@ -231,47 +717,65 @@ impl Sim<'_> {
         }
     }
 
+    /// Robot `i` no longer heads for the item in `slot`.
+    fn drop_target(&mut self, i: usize, slot: usize) {
+        self.world.robots[i].target = None;
+        self.capturers[slot].retain(|&j| j as usize != i);
+    }
+
     /// With F above the buffer, searching robots give up (option).
     fn abort_searches(&mut self) {
         for j in 0..self.world.robots.len() {
             if self.world.robots[j].state == State::Search {
                 self.set_state(j, State::Return);
-                self.aim(j);
+                self.seek_goal(j);
             }
         }
     }
 
-    /// Changes state, keeping the current velocity.
+    /// Changes state, keeping the current motion.
     fn set_state(&mut self, i: usize, state: State) {
         let r = &self.world.robots[i];
-        let (v, m) = (r.v, r.maneuver);
-        self.set_motion(i, v, state, m);
+        let m = Motion {
+            v: r.v,
+            heading: r.heading_at(self.now.t),
+            omega: r.omega,
+        };
+        let maneuver = r.maneuver;
+        self.set_motion(i, m, state, maneuver);
     }
 
     /// The one place a robot's motion or state changes: closes its trace
-    /// segment, re-bases its trajectory, keeps the Wait/active counts, and
-    /// marks it for re-prediction.
-    pub(crate) fn set_motion(&mut self, i: usize, v: Vec2, state: State, maneuver: Maneuver) {
+    /// segment, re-bases its trajectory, keeps the Wait/active counts and
+    /// the time shares, and marks it for re-prediction.
+    pub(crate) fn set_motion(&mut self, i: usize, m: Motion, state: State, maneuver: Maneuver) {
         let t = self.now.t;
         self.touched.push(i);
         let r = &mut self.world.robots[i];
+        // Whether the robot senses (and so what others' predictions about
+        // it assumed) changed with the manoeuvre alone.
+        let senses_changed = self.cfg.sensing == crate::config::SensingModel::Ir
+            && r.maneuver.sensing() != maneuver.sensing();
         r.maneuver = maneuver;
-        if r.v == v && r.state == state {
+        if r.v == m.v && r.omega == m.omega && r.state == state {
+            if senses_changed {
+                r.epoch += 1;
+            }
             return;
         }
         let old_state = r.state;
+        self.diag.close_segment(r, t);
         if self.trace.enabled() {
             self.trace.write(&Record::Segment(r.segment(i, t)));
         }
         let p = r.pos(t);
-        if v != Vec2::zeros() {
-            r.heading = v.y.atan2(v.x);
-        }
         r.p = p;
         r.t_ref = t;
         r.seg_t0 = t;
         r.seg_p0 = p;
-        r.v = v;
+        r.v = m.v;
+        r.heading = m.heading;
+        r.omega = m.omega;
         r.epoch += 1;
         if state != old_state {
             r.state = state;

@@ -20,16 +20,33 @@ pub enum Event {
     /// happens to it). First among simultaneous events so that every
     /// reaction at that instant sees the robot in its new cell.
     CellCross { to: u32 },
-    /// Two robots come within sensing reach while approaching.
+    /// Sensing "contact": two robots come within sensing reach while approaching.
     RobotContact { other: usize, other_epoch: u64 },
+    /// Sensing "ir": two bodies touch while approaching (a fallback: the
+    /// rays normally see the other body first).
+    BodyContact { other: usize, other_epoch: u64 },
+    /// Sensing "ir": a front ray of the slot's robot (or, `reverse`, of
+    /// `other`) meets the other's body, while the seer drives or sweeps.
+    RaySees {
+        other: usize,
+        other_epoch: u64,
+        reverse: bool,
+    },
     /// A robot touches a wall while moving into it.
     WallContact { wall: usize },
+    /// Sensing "ir": a front ray meets a wall.
+    RayWall { wall: usize },
     /// A capturing robot touches its target item.
     FoodTouched { slot: usize, item: u64 },
     /// A searching robot has an item within camera range.
     FoodSeen { slot: usize, item: u64 },
-    /// A delivering or returning robot's centre enters the nest.
+    /// A capturing robot's item leaves camera range (`capture_gives_up`).
+    FoodOutOfRange { slot: usize, item: u64 },
+    /// A delivering or returning robot's centre reaches `arrival_depth`
+    /// inside the nest.
     NestEntered,
+    /// An in-place turn reaches its heading.
+    TurnEnd,
     /// A side-step after an avoidance is over.
     SideStepEnd,
     /// A deadlocked robot tries to move again.
@@ -55,23 +72,28 @@ impl Event {
         match self {
             Event::CellCross { .. } => 0,
             Event::RobotContact { .. } => 1,
-            Event::WallContact { .. } => 2,
-            Event::FoodTouched { .. } => 3,
-            Event::FoodSeen { .. } => 4,
-            Event::NestEntered => 5,
-            Event::SideStepEnd => 6,
-            Event::Retry => 7,
-            Event::SearchTimeout => 8,
-            Event::DepositDone => 9,
-            Event::Decision { .. } => 10,
-            Event::Window { .. } => 11,
-            Event::FoodLevel => 12,
-            Event::MissionEnd => 13,
+            Event::BodyContact { .. } => 2,
+            Event::RaySees { .. } => 3,
+            Event::WallContact { .. } => 4,
+            Event::RayWall { .. } => 5,
+            Event::FoodTouched { .. } => 6,
+            Event::FoodSeen { .. } => 7,
+            Event::FoodOutOfRange { .. } => 8,
+            Event::NestEntered => 9,
+            Event::TurnEnd => 10,
+            Event::SideStepEnd => 11,
+            Event::Retry => 12,
+            Event::SearchTimeout => 13,
+            Event::DepositDone => 14,
+            Event::Decision { .. } => 15,
+            Event::Window { .. } => 16,
+            Event::FoodLevel => 17,
+            Event::MissionEnd => 18,
         }
     }
 
     /// Rank of [`Event::Decision`], the instant within a tick at which decisions are drawn.
-    pub const DECISION_RANK: u8 = 10;
+    pub const DECISION_RANK: u8 = 15;
 }
 
 /// Position of an event in the total order.

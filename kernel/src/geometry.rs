@@ -1,14 +1,21 @@
 //! Exact time-of-impact predictions, and nothing else.
 //!
-//! Every motion in the world is piecewise linear, so every contact the kernel
-//! cares about is the first root of a quadratic (disc against disc) or a
-//! linear equation (disc against a wall). Both are closed form in
-//! `parry2d-f64` (`cast_shapes_ball_ball`, `cast_shapes_halfspace_support_map`),
-//! which is what this module calls. The only thing added on top of parry is
-//! the rule for shapes that already overlap at time zero: a contact is then
-//! reported at once only if the shapes are approaching (the sensor "sees" an
-//! obstacle it is moving towards); if they are separating, straight-line
-//! motion can never bring them closer again, so there is no contact at all.
+//! Every motion in the world is piecewise linear (a robot translates, or
+//! rotates in place), so every contact the kernel cares about is the first
+//! root of a quadratic (disc against disc) or of a linear equation (disc
+//! against a wall, an angle sweeping onto an interval). Disc-disc and
+//! disc-wall are closed form in `parry2d-f64` (`cast_shapes_ball_ball`,
+//! `cast_shapes_halfspace_support_map`), which is what this module calls.
+//! parry added on top: shapes that already overlap at time zero report a
+//! contact at once only if approaching (straight-line motion can never
+//! bring separating shapes closer again).
+//!
+//! The IR ring (`ir_ring`) adds two queries parry has no closed form for,
+//! written out here: a moving disc against a fixed ray segment (a point
+//! entering a capsule: two end discs and a slab, each a linear or quadratic
+//! root; `tests/tests/toi_exactness.rs` checks it against parry's iterative
+//! ball-capsule cast), and a rotating ray against a standing disc or a wall
+//! (the ray's direction entering an angular interval, linear in time).
 //!
 //! Math types are nalgebra 0.34's, shared with parry 0.25: no conversion
 //! boundary exists anywhere in the kernel.
@@ -93,6 +100,236 @@ pub fn wall_contact(w: usize, side: f64, radius: f64, p: Vec2, v: Vec2) -> Optio
         options(),
     )
     .map(|hit| hit.time_of_impact)
+}
+
+/// First time `t >= 0` at which a point moving as `p + v t` is farther
+/// than `radius` from `c` (leaves the disc). A point on its way in (even
+/// one a rounding error outside, as when it has just been seen entering)
+/// leaves when it has crossed; one outside and not coming in, at once; a
+/// point that does not move never leaves (it stays where it was seen).
+pub fn point_leaves_disc(p: Vec2, v: Vec2, c: Vec2, radius: f64) -> Option<f64> {
+    let d = p - c;
+    let cc = d.norm_squared() - radius * radius;
+    let a = v.norm_squared();
+    if a == 0.0 {
+        return None;
+    }
+    let b = d.dot(&v);
+    let disc = b * b - a * cc;
+    if disc < 0.0 {
+        return Some(0.0);
+    }
+    // The larger root of a t^2 + 2 b t + cc = 0, in the form that does not cancel.
+    let t = if b >= 0.0 {
+        -cc / (b + disc.sqrt())
+    } else {
+        (disc.sqrt() - b) / a
+    };
+    Some(t.max(0.0))
+}
+
+/// First time `t >= 0` at which every point `p_k + v t` lies in the disc
+/// of `radius` about `c` at once: the latest entry, if no point has left
+/// by then (a point may cross a chord and leave again).
+pub fn points_all_in_disc(points: &[Vec2], v: Vec2, c: Vec2, radius: f64) -> Option<f64> {
+    if let [p] = points {
+        return point_enters_disc(*p, v, c, radius);
+    }
+    let (mut lo, mut hi) = (0.0f64, f64::INFINITY);
+    for &p in points {
+        lo = lo.max(point_enters_disc(p, v, c, radius)?);
+        hi = hi.min(point_leaves_disc(p, v, c, radius).unwrap_or(f64::INFINITY));
+    }
+    (lo <= hi).then_some(lo)
+}
+
+/// First `t` in `[0, horizon]` at which every point `centre + R(h) o_k`
+/// of a body turning in place (heading `h0 + omega t`, `omega != 0`) lies
+/// in the disc of `radius` about `c`. Point k is inside exactly when its
+/// angle from the direction `c -> centre` is at least an angle fixed by
+/// the distances, so the headings that put them all inside are the circle
+/// less one arc per point (`heading::FreeSet`).
+pub fn turning_points_all_in_disc(
+    centre: Vec2,
+    offsets: &[Vec2],
+    h0: f64,
+    omega: f64,
+    c: Vec2,
+    radius: f64,
+    horizon: f64,
+) -> Option<f64> {
+    let d = centre - c;
+    let dist = d.norm();
+    let gamma = d.y.atan2(d.x);
+    let mut bans = Vec::with_capacity(offsets.len());
+    for o in offsets {
+        let rho = o.norm();
+        if rho == 0.0 || dist == 0.0 {
+            if (dist + rho) > radius {
+                return None;
+            }
+            continue;
+        }
+        let kappa = (radius * radius - dist * dist - rho * rho) / (2.0 * rho * dist);
+        if kappa < -1.0 {
+            return None;
+        }
+        if kappa < 1.0 {
+            bans.push((gamma - o.y.atan2(o.x), kappa.acos()));
+        }
+    }
+    crate::heading::FreeSet::without(bans).first_entry(h0, omega, horizon)
+}
+
+/// First time `t >= 0` at which a point moving as `q + w t` comes within
+/// `radius` of the fixed segment `[a, b]` (enters the capsule around it).
+/// Already within: `Some(0.0)`, whatever the motion (an IR ray is lit by
+/// whatever lies on it).
+pub fn point_enters_capsule(q: Vec2, w: Vec2, a: Vec2, b: Vec2, radius: f64) -> Option<f64> {
+    if point_segment_distance(q, a, b) <= radius {
+        return Some(0.0);
+    }
+    let ww = w.norm_squared();
+    if ww == 0.0 {
+        return None;
+    }
+    let mut best: Option<f64> = None;
+    let mut offer = |t: f64| {
+        if t >= 0.0 && best.is_none_or(|b| t < b) {
+            best = Some(t);
+        }
+    };
+    // The two end discs.
+    for c in [a, b] {
+        if let Some(t) = point_enters_disc_moving(q - c, w, radius) {
+            offer(t);
+        }
+    }
+    // The slab between them: 0 <= lon <= len and |lat| <= radius, both linear in t.
+    let ab = b - a;
+    let len = ab.norm();
+    if len > 0.0 {
+        let e = ab / len;
+        let n = Vec2::new(-e.y, e.x);
+        let d = q - a;
+        let mut lo = 0.0f64;
+        let mut hi = f64::INFINITY;
+        for (x0, rate, min, max) in [
+            (d.dot(&e), w.dot(&e), 0.0, len),
+            (d.dot(&n), w.dot(&n), -radius, radius),
+        ] {
+            if rate == 0.0 {
+                if x0 < min || x0 > max {
+                    return best;
+                }
+            } else {
+                let (t1, t2) = ((min - x0) / rate, (max - x0) / rate);
+                lo = lo.max(t1.min(t2));
+                hi = hi.min(t1.max(t2));
+            }
+        }
+        if lo <= hi {
+            offer(lo);
+        }
+    }
+    best
+}
+
+/// Distance from `p` to the segment `[a, b]`.
+pub fn point_segment_distance(p: Vec2, a: Vec2, b: Vec2) -> f64 {
+    let ab = b - a;
+    let l2 = ab.norm_squared();
+    let s = if l2 > 0.0 {
+        ((p - a).dot(&ab) / l2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (p - (a + ab * s)).norm()
+}
+
+/// First `t >= 0` at which `d + w t` enters the disc of `radius` about
+/// the origin, from outside (`d` outside the disc).
+fn point_enters_disc_moving(d: Vec2, w: Vec2, radius: f64) -> Option<f64> {
+    let a = w.norm_squared();
+    let b = d.dot(&w);
+    let c = d.norm_squared() - radius * radius;
+    if b >= 0.0 || a == 0.0 {
+        return None;
+    }
+    let disc = b * b - a * c;
+    if disc < 0.0 {
+        return None;
+    }
+    // The smaller root, in the form that does not cancel.
+    Some(c / (-b + disc.sqrt()))
+}
+
+/// Half-width of the set of directions `phi` (about the disc's bearing)
+/// for which the ray segment `{s u(phi) : s in [s0, s1]}` from the origin
+/// meets a disc of radius `rb` centred at distance `rho`; `None` if none
+/// does. The segment's distance to the centre grows with the angle away
+/// from the bearing, so the set is one interval, and its edge is where
+/// that distance is `rb`: at the perpendicular foot, or at an end.
+pub fn ray_disc_half_width(rho: f64, s0: f64, s1: f64, rb: f64) -> Option<f64> {
+    let nearest = if rho < s0 {
+        s0 - rho
+    } else if rho > s1 {
+        rho - s1
+    } else {
+        0.0
+    };
+    if nearest > rb || rho <= 0.0 {
+        return None;
+    }
+    // Foot of the perpendicular inside the segment at the edge?
+    if rb < rho {
+        let psi = (rb / rho).asin();
+        let foot = rho * psi.cos();
+        if foot >= s0 && foot <= s1 {
+            return Some(psi);
+        }
+    }
+    // Otherwise the edge is where an end point is at distance rb.
+    let end = |s: f64| -> Option<f64> {
+        let c = (rho * rho + s * s - rb * rb) / (2.0 * rho * s);
+        (c <= 1.0).then(|| c.max(-1.0).acos())
+    };
+    // The far end limits a centre beyond the foot, the near end one before it.
+    let far = end(s1).filter(|&psi| rho * psi.cos() >= s1);
+    let near = end(s0).filter(|&psi| rho * psi.cos() <= s0);
+    // Rounding at a regime boundary: the wider of the two end solutions.
+    far.or(near).or_else(|| match (end(s1), end(s0)) {
+        (Some(a), Some(b)) => Some(a.max(b)),
+        (a, b) => a.or(b),
+    })
+}
+
+/// Half-width of the set of directions (about a wall's outward normal)
+/// for which a ray reaching `s1` from the centre meets a wall at distance
+/// `d` from the centre; `None` if the wall is beyond the ray's reach.
+pub fn ray_wall_half_width(d: f64, s1: f64) -> Option<f64> {
+    (d < s1).then(|| (d / s1).max(-1.0).acos())
+}
+
+/// First `t` in `[0, horizon]` at which the direction `phi0 + omega t`
+/// (`omega != 0`) lies within `half` of `beta`, modulo a full turn.
+pub fn angle_enters(phi0: f64, omega: f64, beta: f64, half: f64, horizon: f64) -> Option<f64> {
+    use std::f64::consts::{PI, TAU};
+    if half >= PI {
+        return Some(0.0);
+    }
+    // Offset of the direction from the interval's near edge, in the sense of rotation.
+    let x = crate::heading::wrap(phi0 - beta);
+    if x.abs() <= half {
+        return Some(0.0);
+    }
+    let gap = if omega > 0.0 {
+        (-half - x).rem_euclid(TAU)
+    } else {
+        (x - half).rem_euclid(TAU)
+    };
+    let t = gap / omega.abs();
+    (t <= horizon).then_some(t)
 }
 
 /// First time `t >= 0` at which a point moving as `p + v t` enters the disc

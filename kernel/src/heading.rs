@@ -1,6 +1,13 @@
 //! Which headings a robot may take after sensing obstacles.
 //!
-//! Each obstacle in contact (a robot within sensing reach, a wall being
+//! Two rules, one per sensing model (docs/model.md section 4).
+//!
+//! The IR ring (sensing "ir", the reference's rule): a heading is free when
+//! it is at least `margin` away from every lit sensor's direction. The
+//! forbidden set is a union of arcs, so the free set ([`FreeSet`]) is a
+//! union of disjoint arcs, possibly empty (a deadlock).
+//!
+//! The contact robot (sensing "contact"): each obstacle in contact (a robot within sensing reach, a wall being
 //! touched) forbids every heading that does not move away from it: heading
 //! `u` is allowed when `u . n >= sin(margin)` for the obstacle's outward unit
 //! normal `n`. Each constraint is an arc of half-width `pi/2 - margin` around
@@ -98,6 +105,132 @@ pub fn nearest(allowed: Allowed, goal: f64) -> Option<f64> {
     }
 }
 
+/// The headings free of every lit sensor: the circle less the closed arcs
+/// of half-width `margin` about each lit direction. Stored as disjoint open
+/// arcs `(lo, hi)`, `lo` in `[-pi, pi)`, `hi - lo` in `(0, 2 pi]`, sorted by `lo`.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FreeSet {
+    arcs: Vec<(f64, f64)>,
+}
+
+impl FreeSet {
+    /// The free headings for sensors lit in the directions `lit` (absolute,
+    /// radians), each forbidding `margin` either side (`margin < pi`).
+    pub fn new(lit: &[f64], margin: f64) -> Self {
+        Self::without(lit.iter().map(|&d| (d, margin)))
+    }
+
+    /// The circle less the closed arcs `(centre, half_width)` (each half
+    /// width in `[0, pi)`).
+    pub fn without(bans: impl IntoIterator<Item = (f64, f64)>) -> Self {
+        // Forbidden arcs as [start, end) on [0, 2 pi) + overhang, sorted.
+        let mut bans: Vec<(f64, f64)> = bans
+            .into_iter()
+            .map(|(d, half)| {
+                let s = (d - half).rem_euclid(TAU);
+                (s, s + 2.0 * half)
+            })
+            .collect();
+        if bans.is_empty() {
+            return FreeSet {
+                arcs: vec![(-PI, PI)],
+            };
+        }
+        bans.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut merged: Vec<(f64, f64)> = Vec::with_capacity(bans.len());
+        for (s, e) in bans {
+            match merged.last_mut() {
+                Some(last) if s <= last.1 => last.1 = last.1.max(e),
+                _ => merged.push((s, e)),
+            }
+        }
+        // Free arcs: the gaps between consecutive bans, and the gap from the
+        // last ban round to the first. The last ban may run past 2 pi: its
+        // overhang [0, over) is forbidden too and clips the early gaps.
+        let last_end = merged.last().expect("non-empty").1;
+        let over = last_end - TAU;
+        let mut arcs = Vec::with_capacity(merged.len());
+        let mut gap = |lo: f64, hi: f64| {
+            if hi > lo {
+                let w = wrap(lo);
+                arcs.push((w, w + (hi - lo)));
+            }
+        };
+        for k in 0..merged.len() - 1 {
+            gap(merged[k].1.max(over), merged[k + 1].0);
+        }
+        gap(last_end, merged[0].0 + TAU);
+        arcs.sort_by(|a, b| a.0.total_cmp(&b.0));
+        FreeSet { arcs }
+    }
+
+    /// First `t` in `[0, horizon]` at which a heading turning as
+    /// `h0 + omega t` (`omega != 0`) is in the set.
+    pub fn first_entry(&self, h0: f64, omega: f64, horizon: f64) -> Option<f64> {
+        if self.contains(h0) {
+            return Some(0.0);
+        }
+        let gap = |&(lo, hi): &(f64, f64)| {
+            if omega > 0.0 {
+                (lo - h0).rem_euclid(TAU)
+            } else {
+                (h0 - hi).rem_euclid(TAU)
+            }
+        };
+        let t = self.arcs.iter().map(gap).fold(f64::INFINITY, f64::min) / omega.abs();
+        (t <= horizon).then_some(t)
+    }
+
+    /// No free heading: a deadlock.
+    pub fn is_empty(&self) -> bool {
+        self.arcs.is_empty()
+    }
+
+    /// The free arcs, `(lo, hi)` with `lo` in `[-pi, pi)`.
+    pub fn arcs(&self) -> &[(f64, f64)] {
+        &self.arcs
+    }
+
+    /// Whether heading `h` is free (boundaries included).
+    pub fn contains(&self, h: f64) -> bool {
+        self.arcs
+            .iter()
+            .any(|&(lo, hi)| (h - lo).rem_euclid(TAU) <= hi - lo)
+    }
+
+    /// A heading uniform over the free set, given `u` uniform in [0, 1).
+    pub fn uniform(&self, u: f64) -> Option<f64> {
+        let total: f64 = self.arcs.iter().map(|&(lo, hi)| hi - lo).sum();
+        let mut x = u * total;
+        for &(lo, hi) in &self.arcs {
+            if x < hi - lo {
+                return Some(wrap(lo + x));
+            }
+            x -= hi - lo;
+        }
+        self.arcs.last().map(|&(_, hi)| wrap(hi))
+    }
+
+    /// The free heading nearest `goal`: `goal` itself if free, otherwise the
+    /// nearest end of a free arc (the one first in arc order on a tie, so
+    /// the choice is a pure function of the geometry).
+    pub fn nearest(&self, goal: f64) -> Option<f64> {
+        if self.contains(goal) {
+            return Some(wrap(goal));
+        }
+        let mut best: Option<(f64, f64)> = None;
+        for &(lo, hi) in &self.arcs {
+            for end in [lo, hi] {
+                let d = wrap(goal - end).abs();
+                if best.is_none_or(|(bd, _)| d < bd) {
+                    best = Some((d, wrap(end)));
+                }
+            }
+        }
+        best.map(|(_, h)| h)
+    }
+}
+
 /// Unit vector of a heading.
 pub fn unit(heading: f64) -> Vec2 {
     Vec2::new(heading.cos(), heading.sin())
@@ -152,6 +285,43 @@ mod tests {
             let h = uniform(a, k as f64 / 50.0).unwrap();
             assert!(ok(h, &n, 0.05), "{h}");
         }
+    }
+
+    #[test]
+    fn free_set_keeps_margin_from_every_lit_sensor() {
+        let lit = [0.1, 0.3, 2.0, -2.9];
+        let m = 75f64.to_radians();
+        let f = FreeSet::new(&lit, m);
+        for k in 0..720 {
+            let h = -PI + k as f64 * TAU / 720.0;
+            let far = lit.iter().all(|&d| wrap(h - d).abs() >= m - 1e-12);
+            let strictly = lit.iter().all(|&d| wrap(h - d).abs() > m + 1e-9);
+            assert!(!strictly || f.contains(h), "{h} should be free");
+            if f.contains(h) {
+                assert!(far, "{h} is too near a lit sensor");
+            }
+        }
+        for k in 0..100 {
+            let h = f.uniform(k as f64 / 100.0).unwrap();
+            assert!(lit.iter().all(|&d| wrap(h - d).abs() >= m - 1e-9), "{h}");
+        }
+    }
+
+    #[test]
+    fn free_set_wraps_and_empties() {
+        assert!(FreeSet::new(&[], 1.0).contains(3.0));
+        // Three sensors 120 degrees apart with 75-degree margins cover the circle.
+        let f = FreeSet::new(&[0.0, TAU / 3.0, -TAU / 3.0], 75f64.to_radians());
+        assert!(f.is_empty());
+        // One sensor just below pi: the free arc is around 0 and crosses no cut.
+        let f = FreeSet::new(&[PI - 0.01], 1.0);
+        assert_eq!(f.arcs().len(), 1);
+        assert!(f.contains(0.0) && !f.contains(PI) && !f.contains(-PI + 0.5));
+        // A sensor at 0: the free arc crosses the branch cut at pi.
+        let f = FreeSet::new(&[0.0], 1.0);
+        assert!(f.contains(PI) && f.contains(-PI + 0.2) && !f.contains(0.5));
+        assert!((f.nearest(0.2).unwrap() - 1.0).abs() < 1e-12);
+        assert!((f.nearest(-0.2).unwrap() + 1.0).abs() < 1e-12);
     }
 
     #[test]

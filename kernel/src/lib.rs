@@ -10,7 +10,8 @@
 //! - [`config`]: parameters, defaults, validation, hashing.
 //! - [`rng`]: one named random stream per (seed, owner, purpose).
 //! - [`geometry`]: time-of-impact predictions (parry2d-f64), nothing else.
-//! - [`heading`]: which headings point away from the obstacles in contact.
+//! - [`heading`]: which headings a robot may take after sensing obstacles.
+//! - [`ir_ring`]: the foot-bot's IR ring: what its rays see at an instant.
 //! - [`event_queue`]: the calendar, the tie order, stale predictions.
 //! - [`grid`]: the uniform cell list behind every neighbour query.
 //! - [`world`]: robots, food, nest; owns the positions.
@@ -33,6 +34,7 @@ pub mod event_queue;
 pub mod geometry;
 pub mod grid;
 pub mod heading;
+pub mod ir_ring;
 pub mod metrics;
 mod prediction;
 pub mod rng;

@@ -1,10 +1,107 @@
 //! The paper's measures, eqs. 9 to 11, and the per-tick series behind
 //! Figs. 5 to 8 and the mean-field comparison. F(t) and the state counts are
 //! sampled at every control tick t_k = k dt, k = 1..T, taking the value
-//! after every event at that instant.
+//! after every event at that instant. Also the diagnostics the ARGoS
+//! reference records per run (trips, time shares, rotation, where
+//! avoidances happen), which the fidelity suite compares.
 
 use crate::energy::Ledger;
+use crate::world::{Robot, State};
 use serde::{Deserialize, Serialize};
+
+/// Width of the rim band, beyond the nest's edge, in which the reference
+/// counts "rim" avoidances (0.75 to 1.0 m from the centre in the paper's nest).
+pub const RIM_BAND: f64 = 0.25;
+
+/// What a run did besides its measures, in the reference's terms
+/// (docs/model.md section 10): every time is robot-seconds, exact (the
+/// segments' own durations).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Diagnostics {
+    /// Trips started (Wait -> Search), ended (back in the nest), and ended
+    /// with a deposit; the summed duration of the ended ones.
+    pub trips: u64,
+    pub trips_ended: u64,
+    pub trips_ok: u64,
+    pub trip_time: f64,
+    /// Time in each state (`State::ALL` order).
+    pub state_time: [f64; 6],
+    /// Time in the moving states (Search, Capture, Delivery, Return), and
+    /// time rotating in place.
+    pub moving_time: f64,
+    pub rotating_time: f64,
+    /// Avoidances by the avoiding robot's distance d from the nest centre:
+    /// d < nest radius, within [`RIM_BAND`] beyond it, farther.
+    pub avoid_in_nest: u64,
+    pub avoid_rim: u64,
+    pub avoid_outside: u64,
+    /// Avoidances by the avoiding robot's state, and those of a standing
+    /// (Wait, Deposit) robot.
+    pub avoid_by_state: [u64; 6],
+    pub avoid_vs_standing: u64,
+    /// Bodies that touched (sensing "ir": the rays did not see it first).
+    pub body_contacts: u64,
+}
+
+impl Diagnostics {
+    /// Robot `r`'s current segment ends at `t`: its time goes to its state.
+    pub fn close_segment(&mut self, r: &Robot, t: f64) {
+        let dt = t - r.seg_t0;
+        self.state_time[r.state.index()] += dt;
+        if r.state.is_mobile() {
+            self.moving_time += dt;
+        }
+        if r.omega != 0.0 {
+            self.rotating_time += dt;
+        }
+    }
+
+    /// One avoidance by a robot in `state`, `dist` from the nest centre.
+    pub fn count_avoidance(&mut self, state: State, dist: f64, nest_r: f64, standing: bool) {
+        if dist < nest_r {
+            self.avoid_in_nest += 1;
+        } else if dist < nest_r + RIM_BAND {
+            self.avoid_rim += 1;
+        } else {
+            self.avoid_outside += 1;
+        }
+        self.avoid_by_state[state.index()] += 1;
+        if standing {
+            self.avoid_vs_standing += 1;
+        }
+    }
+
+    /// Mean duration of an ended trip (s), 0 if none ended.
+    pub fn mean_trip(&self) -> f64 {
+        ratio(self.trip_time, self.trips_ended as f64)
+    }
+
+    /// Share of started trips that delivered an item.
+    pub fn success(&self) -> f64 {
+        ratio(self.trips_ok as f64, self.trips as f64)
+    }
+
+    /// Share of moving time spent rotating in place.
+    pub fn rotating_share(&self) -> f64 {
+        ratio(self.rotating_time, self.moving_time)
+    }
+
+    /// Share of all robot time spent in Wait.
+    pub fn wait_share(&self) -> f64 {
+        ratio(
+            self.state_time[State::Wait.index()],
+            self.state_time.iter().sum(),
+        )
+    }
+}
+
+fn ratio(a: f64, b: f64) -> f64 {
+    if b > 0.0 {
+        a / b
+    } else {
+        0.0
+    }
+}
 
 /// Robots in each state, indexed like [`crate::world::State::ALL`].
 pub type Occupancy = [u32; 6];

@@ -4,6 +4,13 @@
 //! decision (from `sampler`). Nothing here changes the world; only the
 //! calendar and the robot's decision stream move.
 //!
+//! With the IR ring, sensing is not symmetric (robot a's rays may meet b
+//! long before b's meet a), so for each neighbour the prediction looks both
+//! ways: this robot's front rays against the neighbour's body, and the
+//! neighbour's against this one's (held here with `reverse`). Whichever of
+//! the pair was predicted last then holds the pair's next sensing event in
+//! either direction, as it holds their next contact.
+//!
 //! Every geometric prediction is computed from the two trajectories as
 //! they are, at a reference instant fixed by them (the later of the two
 //! trajectories' start times, or of the trajectory and the item's spawn),
@@ -13,11 +20,105 @@
 //! whatever the number of cells. Ties between candidates break by time,
 //! then kind rank, then partner id, never by the order the grid lists them.
 
+use crate::config::SensingModel;
 use crate::event_queue::{Event, EventKey};
-use crate::geometry::{disc_contact, point_enters_disc, wall_contact, Vec2};
+use crate::geometry::{
+    angle_enters, disc_contact, point_enters_capsule, point_enters_disc, point_leaves_disc,
+    points_all_in_disc, ray_disc_half_width, ray_wall_half_width, turning_points_all_in_disc,
+    wall_contact, wall_distance, Vec2, WALL_NORMALS,
+};
+use crate::ir_ring::Ring;
 use crate::sampler::next_candidate;
 use crate::sim::Sim;
-use crate::world::{Maneuver, State};
+use crate::world::{Maneuver, Robot, Sensing, State};
+
+/// How a robot's ring is watching, for predictions: its front rays fixed
+/// (driving), sweeping (turning toward its goal), or not at all.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Watch {
+    Rays,
+    Sweep,
+    Off,
+}
+
+fn watch(r: &Robot) -> Watch {
+    if !r.state.is_mobile() {
+        return Watch::Off;
+    }
+    match r.maneuver.sensing() {
+        Sensing::Rays if r.v != Vec2::zeros() => Watch::Rays,
+        Sensing::Sweep if r.omega != 0.0 => Watch::Sweep,
+        _ => Watch::Off,
+    }
+}
+
+/// First time (from `t0`) at which driving robot `a`'s front rays meet
+/// robot `b`'s body, both positions and `a`'s heading taken at `t0`.
+fn rays_meet_body(ring: &Ring, a: &Robot, b: &Robot, t0: f64) -> Option<f64> {
+    let q = b.pos(t0) - a.pos(t0);
+    let w = b.v - a.v;
+    point_enters_disc(q, w, Vec2::zeros(), ring.reach())?;
+    let h = a.heading_at(t0);
+    ring.front
+        .iter()
+        .filter_map(|&k| {
+            let (s, e) = ring.segment(k, h);
+            point_enters_capsule(q, w, s, e, ring.body)
+        })
+        .min_by(f64::total_cmp)
+        .map(|dt| t0 + dt)
+}
+
+/// First time (from `t0`, before the turn ends) at which turning robot
+/// `a`'s front rays sweep onto standing robot `b`'s body.
+fn sweep_meets_body(ring: &Ring, a: &Robot, b: &Robot, t0: f64, until: f64) -> Option<f64> {
+    let d = b.pos(t0) - a.pos(t0);
+    let half = ray_disc_half_width(d.norm(), ring.s0, ring.s1, ring.body)?;
+    let beta = d.y.atan2(d.x);
+    let h = a.heading_at(t0);
+    ring.front
+        .iter()
+        .filter_map(|&k| angle_enters(h + ring.angles[k], a.omega, beta, half, until - t0))
+        .min_by(f64::total_cmp)
+        .map(|dt| t0 + dt)
+}
+
+/// First time at which robot `r`'s front rays meet wall `w`: driving, the
+/// rays' reach toward the wall is fixed and the distance to it linear;
+/// turning, the rays sweep onto it.
+fn rays_meet_wall(ring: &Ring, r: &Robot, watch: Watch, w: usize, side: f64, until: f64) -> Option<f64> {
+    let n_in = Vec2::from(WALL_NORMALS[w]);
+    let d = wall_distance(w, side, r.p);
+    match watch {
+        Watch::Rays => {
+            let reach = ring.front_extent(r.heading, -n_in);
+            if d <= reach {
+                return Some(r.t_ref);
+            }
+            let rate = r.v.dot(&n_in);
+            (rate < 0.0).then(|| r.t_ref + (d - reach) / -rate)
+        }
+        Watch::Sweep => {
+            let half = ray_wall_half_width(d, ring.s1)?;
+            let beta = Ring::wall_direction(w);
+            ring.front
+                .iter()
+                .filter_map(|&k| {
+                    angle_enters(r.heading + ring.angles[k], r.omega, beta, half, until - r.t_ref)
+                })
+                .min_by(f64::total_cmp)
+                .map(|dt| r.t_ref + dt)
+        }
+        Watch::Off => None,
+    }
+}
+
+fn turn_end(r: &Robot) -> f64 {
+    match r.maneuver {
+        Maneuver::Turn { until, .. } => until,
+        _ => r.t_ref,
+    }
+}
 
 /// The earliest candidate so far, by (time, tie rank, partner).
 struct Earliest(Option<(f64, Event, u64)>);
@@ -46,21 +147,71 @@ impl Sim<'_> {
         // Robot pairs: one of the two robots always holds the pair's next
         // contact (the one predicted last); the grid lists every robot that
         // can be reached before this one leaves its cell.
-        for j in self.grid.robots_near(cell) {
-            let o = &self.world.robots[j];
-            if j == i || o.v == v {
-                continue;
+        if self.cfg.sensing == SensingModel::Contact {
+            for j in self.grid.robots_near(cell) {
+                let o = &self.world.robots[j];
+                if j == i || o.v == v {
+                    continue;
+                }
+                let t0 = r.t_ref.max(o.t_ref);
+                if let Some(dt) = disc_contact(r.pos(t0), v, o.pos(t0), o.v, self.reach) {
+                    best.offer(
+                        (t0 + dt).max(now),
+                        Event::RobotContact {
+                            other: j,
+                            other_epoch: o.epoch,
+                        },
+                        j as u64,
+                    );
+                }
             }
-            let t0 = r.t_ref.max(o.t_ref);
-            if let Some(dt) = disc_contact(r.pos(t0), v, o.pos(t0), o.v, self.reach) {
-                best.offer(
-                    (t0 + dt).max(now),
-                    Event::RobotContact {
+        } else {
+            let ring = &self.ring;
+            let mine = watch(r);
+            for j in self.grid.robots_near(cell) {
+                let o = &self.world.robots[j];
+                if j == i {
+                    continue;
+                }
+                let t0 = r.t_ref.max(o.t_ref);
+                let body = if o.v == v {
+                    None
+                } else {
+                    disc_contact(r.pos(t0), v, o.pos(t0), o.v, 2.0 * self.world.robot_r)
+                        .map(|dt| t0 + dt)
+                };
+                if let Some(t) = body {
+                    let ev = Event::BodyContact {
                         other: j,
                         other_epoch: o.epoch,
-                    },
-                    j as u64,
-                );
+                    };
+                    best.offer(t.max(now), ev, j as u64);
+                }
+                let theirs = watch(o);
+                for (seer, seen, w, reverse) in [(r, o, mine, false), (o, r, theirs, true)] {
+                    let t = match w {
+                        Watch::Rays => rays_meet_body(ring, seer, seen, t0),
+                        Watch::Sweep if seen.v == Vec2::zeros() => {
+                            sweep_meets_body(ring, seer, seen, t0, turn_end(seer))
+                        }
+                        _ => None,
+                    };
+                    if let Some(t) = t {
+                        let ev = Event::RaySees {
+                            other: j,
+                            other_epoch: o.epoch,
+                            reverse,
+                        };
+                        best.offer(t.max(now), ev, j as u64);
+                    }
+                }
+            }
+            if mine != Watch::Off {
+                for w in 0..4 {
+                    if let Some(t) = rays_meet_wall(ring, r, mine, w, self.world.side, turn_end(r)) {
+                        best.offer(t.max(now), Event::RayWall { wall: w }, w as u64);
+                    }
+                }
             }
         }
         if v != Vec2::zeros() {
@@ -80,11 +231,16 @@ impl Sim<'_> {
         match r.maneuver {
             Maneuver::SideStep { until } => best.offer(until.max(now), Event::SideStepEnd, 0),
             Maneuver::Stalled { until } => best.offer(until.max(now), Event::Retry, 0),
-            Maneuver::Cruise => {}
+            Maneuver::Turn { until, .. } => best.offer(until.max(now), Event::TurnEnd, 0),
+            Maneuver::Slide { until } => best.offer(until.max(now), Event::SideStepEnd, 0),
+            Maneuver::Cruise | Maneuver::Dash => {}
+        }
+        let gives_up = self.cfg.capture_gives_up;
+        if r.state == State::Search || r.state == State::Capture && gives_up {
+            best.offer((r.trip_start + self.t2).max(now), Event::SearchTimeout, 0);
         }
         match r.state {
             State::Search => {
-                best.offer((r.trip_start + self.t2).max(now), Event::SearchTimeout, 0);
                 // The item that enters camera range first; among items already
                 // in range, the nearest; then the lowest slot.
                 let mut seen: Option<(f64, f64, usize)> = None;
@@ -115,10 +271,35 @@ impl Sim<'_> {
                             slot as u64,
                         );
                     }
+                    if gives_up {
+                        if let Some(dt) = point_leaves_disc(r.pos(t0), v, f.p, self.camera) {
+                            best.offer(
+                                (t0 + dt).max(now),
+                                Event::FoodOutOfRange { slot, item },
+                                slot as u64,
+                            );
+                        }
+                    }
                 }
             }
             State::Delivery | State::Return => {
-                if let Some(dt) = point_enters_disc(r.p, v, self.world.nest_c, self.world.nest_r) {
+                let (c, nest_r) = (self.world.nest_c, self.world.nest_r);
+                let arrival = if r.omega != 0.0 {
+                    turning_points_all_in_disc(
+                        r.p,
+                        &self.ground,
+                        r.heading,
+                        r.omega,
+                        c,
+                        nest_r,
+                        turn_end(r) - r.t_ref,
+                    )
+                } else {
+                    let rot = nalgebra::Rotation2::new(r.heading);
+                    let points: Vec<Vec2> = self.ground.iter().map(|o| r.p + rot * o).collect();
+                    points_all_in_disc(&points, v, c, nest_r)
+                };
+                if let Some(dt) = arrival {
                     best.offer((r.t_ref + dt).max(now), Event::NestEntered, 0);
                 }
             }

@@ -17,8 +17,11 @@ use crate::allocation::{Observables, Policy};
 use crate::config::Config;
 use crate::energy::Ledger;
 use crate::event_queue::{Calendar, Event, EventKey};
+use crate::geometry::Vec2;
 use crate::grid::Grid;
-use crate::metrics::{energy_efficiency, mean_avoidances, Occupancy, Series, TickSampler};
+use crate::metrics::{
+    energy_efficiency, mean_avoidances, Diagnostics, Occupancy, Series, TickSampler,
+};
 use crate::trace::{
     FoodRecord, Header, LedgerParams, Record, RobotRecord, Summary, ThetaRecord, TraceSink, VERSION,
 };
@@ -95,6 +98,9 @@ pub struct RunOptions {
 #[derive(Clone, Debug)]
 pub struct RunResult {
     pub summary: Summary,
+    /// Trips, time shares, rotation and where avoidances happened: the
+    /// ARGoS reference's diagnostics (`metrics::Diagnostics`).
+    pub diagnostics: Diagnostics,
     /// Predictions found stale when popped (re-predicted, not applied).
     pub stale_events: u64,
     /// (incremental net energy, closed-form net energy) at the end.
@@ -116,6 +122,8 @@ pub enum RunError {
     Invariant { t: f64, what: String },
     #[error("event rate runaway: {events} events by t = {t} s")]
     Runaway { t: f64, events: u64 },
+    #[error("could not place {0} robots in the nest at random (the nest is too full)")]
+    Placement(usize),
     #[error("zero-time loop: {count} events at t = {t} s (last: {event:?} of slot {slot})")]
     Zeno {
         t: f64,
@@ -173,6 +181,18 @@ pub(crate) struct Sim<'a> {
     pub t2: f64,
     pub camera: f64,
     pub touch: f64,
+    /// In-place turning rate (infinite: instantaneous turns).
+    pub turn_rate: f64,
+    /// `goal_rotate_deg` and `ir_free_margin_deg`, in radians.
+    pub goal_rotate: f64,
+    pub free_margin: f64,
+    /// The ground sensors (body frame) that must all be on the nest for a
+    /// returning robot to have arrived.
+    pub ground: Vec<Vec2>,
+    /// The IR ring's layout (sensing "ir").
+    pub ring: crate::ir_ring::Ring,
+    /// Trips, time shares and avoidance places (`metrics::Diagnostics`).
+    pub diag: Diagnostics,
 }
 
 /// The box of swarm states in which each waiting robot's bound `p_bar`
@@ -212,8 +232,8 @@ impl<'a> Sim<'a> {
         seed: u64,
         trace: &'a mut dyn TraceSink,
         opts: RunOptions,
-    ) -> Self {
-        let world = World::new(cfg, seed);
+    ) -> Result<Self, RunError> {
+        let world = World::new(cfg, seed).ok_or(RunError::Placement(cfg.n_robots))?;
         let n = world.robots.len();
         let mut ledger = Ledger::new(cfg);
         ledger.n_active = 0;
@@ -235,7 +255,7 @@ impl<'a> Sim<'a> {
         for (slot, f) in world.food.iter().enumerate() {
             grid.insert_food(slot, grid.cell_of(f.p));
         }
-        Sim {
+        Ok(Sim {
             cfg,
             ledger,
             ticks: TickSampler::new(
@@ -286,8 +306,14 @@ impl<'a> Sim<'a> {
             t2: cfg.tick_time(cfg.t2_steps),
             camera: cfg.camera_range,
             touch: cfg.robot_radius + cfg.food_radius,
+            turn_rate: cfg.turn_rate(),
+            goal_rotate: cfg.goal_rotate_deg.to_radians(),
+            free_margin: cfg.ir_free_margin_deg.to_radians(),
+            ground: cfg.ground_sensors.iter().map(|&o| Vec2::from(o)).collect(),
+            ring: crate::ir_ring::Ring::new(cfg),
+            diag: Diagnostics::default(),
             world,
-        }
+        })
     }
 
     fn start(&mut self, seed: u64) {
@@ -328,7 +354,7 @@ impl<'a> Sim<'a> {
                     swarm_cost_per_step: c.swarm_cost_per_step,
                     avoidance_cost: c.avoidance_cost,
                 }),
-                turn_rate: None,
+                turn_rate: c.turn_rate().is_finite().then(|| c.turn_rate()),
                 camera_range: Some(c.camera_range),
                 manifest: None,
             }));
@@ -479,12 +505,14 @@ impl<'a> Sim<'a> {
     /// Whether an event still describes the world as it is.
     fn is_current(&self, event: &Event) -> bool {
         match *event {
-            Event::RobotContact { other, other_epoch } => {
-                self.world.robots[other].epoch == other_epoch
-            }
-            Event::FoodSeen { slot, item } | Event::FoodTouched { slot, item } => {
-                self.world.food[slot].id == item
-            }
+            Event::RobotContact { other, other_epoch }
+            | Event::BodyContact { other, other_epoch }
+            | Event::RaySees {
+                other, other_epoch, ..
+            } => self.world.robots[other].epoch == other_epoch,
+            Event::FoodSeen { slot, item }
+            | Event::FoodTouched { slot, item }
+            | Event::FoodOutOfRange { slot, item } => self.world.food[slot].id == item,
             _ => true,
         }
     }
@@ -646,6 +674,9 @@ impl<'a> Sim<'a> {
 
     fn finish(mut self) -> RunResult {
         let end = self.cfg.duration();
+        for r in &self.world.robots {
+            self.diag.close_segment(r, end);
+        }
         if self.trace.enabled() {
             for (i, r) in self.world.robots.iter().enumerate() {
                 self.trace.write(&Record::Segment(r.segment(i, end)));
@@ -675,6 +706,7 @@ impl<'a> Sim<'a> {
         }
         RunResult {
             summary,
+            diagnostics: self.diag,
             stale_events: self.stale,
             ledger_identity: self.ledger.identity(),
             series: self.ticks.take_series(),
@@ -694,7 +726,7 @@ pub fn run(
     trace: &mut dyn TraceSink,
     opts: RunOptions,
 ) -> Result<RunResult, RunError> {
-    let mut sim = Sim::new(cfg, policy, seed, trace, opts);
+    let mut sim = Sim::new(cfg, policy, seed, trace, opts)?;
     if let Integrator::Stepped { dt } = opts.integrator {
         sim.write_header(seed);
         sim.run_stepped(dt)?;

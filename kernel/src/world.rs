@@ -2,13 +2,66 @@
 //! every position; a position is always `p + v (t - t_ref)`, a straight line
 //! from the robot's last change of motion.
 
-use crate::config::Config;
+use crate::config::{Config, StartPlacement};
 use crate::geometry::{wall_distance, Vec2, WALL_NORMALS};
 use crate::rng::{stream, Purpose, GLOBAL};
 use rand::seq::SliceRandom;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+/// Attempts per robot before the random start placement gives up.
+const PLACEMENT_ATTEMPTS: u32 = 100_000;
+
+/// Uniform random start places, one robot after the other (random
+/// sequential placement, as the reference does): a centre uniform in the
+/// disc where the body fits inside the nest, rejected if closer than
+/// 2r + `start_clearance` to one already placed. A cell list over the nest
+/// keeps each test to the few neighbours that can clash.
+fn random_start(cfg: &Config, rng: &mut ChaCha8Rng) -> Option<Vec<[f64; 2]>> {
+    let c = Vec2::from(cfg.nest_center());
+    let reach = cfg.nest_radius - cfg.robot_radius;
+    let gap = 2.0 * cfg.robot_radius + cfg.start_clearance;
+    let k = ((2.0 * reach / gap).floor() as usize).clamp(1, 4096);
+    let h = 2.0 * reach / k as f64;
+    let cell = |p: Vec2| -> (usize, usize) {
+        let f = |x: f64| (((x + reach) / h).floor().max(0.0) as usize).min(k - 1);
+        (f(p.x), f(p.y))
+    };
+    let mut cells: Vec<Vec<u32>> = vec![Vec::new(); k * k];
+    let mut placed: Vec<Vec2> = Vec::with_capacity(cfg.n_robots);
+    for _ in 0..cfg.n_robots {
+        let mut ok = false;
+        for _ in 0..PLACEMENT_ATTEMPTS {
+            let p = Vec2::new(
+                rng.random_range(-reach..=reach),
+                rng.random_range(-reach..=reach),
+            );
+            if p.norm_squared() > reach * reach {
+                continue;
+            }
+            let (cx, cy) = cell(p);
+            let clash = (cx.saturating_sub(1)..=(cx + 1).min(k - 1)).any(|x| {
+                (cy.saturating_sub(1)..=(cy + 1).min(k - 1)).any(|y| {
+                    cells[y * k + x]
+                        .iter()
+                        .any(|&j| (placed[j as usize] - p).norm_squared() < gap * gap)
+                })
+            });
+            if !clash {
+                cells[cy * k + cx].push(placed.len() as u32);
+                placed.push(p);
+                ok = true;
+                break;
+            }
+        }
+        if !ok {
+            return None;
+        }
+    }
+    Some(placed.iter().map(|p| [c.x + p.x, c.y + p.y]).collect())
+}
 
 /// Fig. 1's six states.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -86,10 +139,66 @@ impl State {
 pub enum Maneuver {
     /// Straight on: a random-walk leg, or straight at the goal.
     Cruise,
+    /// Rotating in place (standing) to heading `target` (unwrapped, reached
+    /// at `until`); `then` is what the robot does once it faces it.
+    Turn {
+        target: f64,
+        until: f64,
+        then: AfterTurn,
+    },
     /// Moving along a separating heading after an avoidance, until `until`.
     SideStep { until: f64 },
+    /// Capture: driving at an item it can touch before any obstacle it sees
+    /// (the reference's "target reachable"); obstacles are ignored.
+    Dash,
+    /// Capture: a dash met a body on its flank; the robot slides along it
+    /// (the part of its velocity tangent to the body) until `until`, then
+    /// goes for the item again. The physics engine's push, not a manoeuvre.
+    Slide { until: f64 },
     /// Deadlocked: standing, will try again at `until`.
     Stalled { until: f64 },
+}
+
+/// What follows an in-place turn.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum AfterTurn {
+    /// Search: drive straight on the new heading (a random-walk leg).
+    Walk,
+    /// Drive the side-step leg on the new heading.
+    SideStep,
+    /// The goal is now within `goal_rotate_deg`: steer straight at it. The
+    /// front cone senses during this turn (the reference's controller checks
+    /// it at every step while turning toward its goal).
+    Goal,
+    /// Capture: straight at a reachable item, obstacles ignored.
+    Dash,
+}
+
+/// What a mobile robot's IR ring watches for during a manoeuvre.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Sensing {
+    /// Driving: the front rays against every body and wall.
+    Rays,
+    /// Turning toward the goal: the sweeping front rays against standing
+    /// bodies and walls.
+    Sweep,
+    /// Nothing starts a manoeuvre (turning away, side-stepping's turn,
+    /// dashing at an item, stalled).
+    Blind,
+}
+
+impl Maneuver {
+    /// What the ring watches for (sensing "ir"), if the robot is mobile.
+    pub fn sensing(&self) -> Sensing {
+        match self {
+            Maneuver::Cruise | Maneuver::SideStep { .. } => Sensing::Rays,
+            Maneuver::Turn {
+                then: AfterTurn::Goal,
+                ..
+            } => Sensing::Sweep,
+            _ => Sensing::Blind,
+        }
+    }
 }
 
 /// A food item currently in the arena.
@@ -185,22 +294,33 @@ pub struct World {
 pub const CONTACT_TOL: f64 = 1e-9;
 
 impl World {
-    /// All robots waiting in the nest on random sites of the start lattice,
-    /// food uniform outside the nest.
-    pub fn new(cfg: &Config, seed: u64) -> Self {
-        let mut sites = cfg.start_sites();
-        assert!(sites.len() >= cfg.n_robots, "config validated");
-        sites.shuffle(&mut stream(seed, GLOBAL, Purpose::Placement));
+    /// All robots waiting in the nest (`start_placement`: uniform random
+    /// places, or random sites of the start lattice) with uniform random
+    /// headings; food uniform outside the nest. `None` if the random
+    /// placement ran out of attempts (validation keeps the nest far from
+    /// full, so this does not happen in practice).
+    pub fn new(cfg: &Config, seed: u64) -> Option<Self> {
+        let mut placement = stream(seed, GLOBAL, Purpose::Placement);
+        let sites = match cfg.start_placement {
+            StartPlacement::Lattice => {
+                let mut sites = cfg.start_sites();
+                assert!(sites.len() >= cfg.n_robots, "config validated");
+                sites.shuffle(&mut placement);
+                sites
+            }
+            StartPlacement::Random => random_start(cfg, &mut placement)?,
+        };
         let robots = (0..cfg.n_robots)
             .map(|i| {
                 let mut exp = stream(seed, i as u32, Purpose::Exponent);
                 let p = Vec2::from(sites[i]);
+                let heading = placement.random_range(-PI..PI);
                 Robot {
                     state: State::Wait,
                     maneuver: Maneuver::Cruise,
                     p,
                     v: Vec2::zeros(),
-                    heading: 0.0,
+                    heading,
                     omega: 0.0,
                     t_ref: 0.0,
                     epoch: 0,
@@ -235,7 +355,7 @@ impl World {
             let f = w.new_food(0.0);
             w.food.push(f);
         }
-        w
+        Some(w)
     }
 
     /// A fresh item, uniform over the points a robot centre can reach

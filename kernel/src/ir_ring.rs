@@ -1,0 +1,217 @@
+//! The foot-bot's IR proximity ring (sensing "ir"): what its rays see at
+//! one instant, and where they point.
+//!
+//! `n` sensors sit on the body surface at fixed angles from the heading,
+//! `(k + 1/2) 2 pi / n` (the foot-bot's 24 at 7.5 + 15 k degrees). Each casts
+//! a ray from the surface `range` long; a ray is lit when it meets another
+//! robot's body or a wall (the reference's sensor reads `exp(-distance)`
+//! while something is within range, 0 otherwise). The sensors within
+//! `front_cone` of the heading form the front cone: while the robot drives,
+//! a lit front ray starts a manoeuvre (`controller`); every lit ray, front
+//! or not, constrains the new heading (`heading::FreeSet`).
+//!
+//! When a ray *will* first meet something is a time-of-impact question and
+//! lives in `geometry` (moving disc against a ray segment, rotating ray
+//! against a disc or a wall); this module only knows the ring's layout and
+//! answers instant queries, with the same segment-disc test the predictions
+//! use, so the two cannot disagree by more than rounding (a tolerance of
+//! `world::CONTACT_TOL` on the instant test absorbs that).
+
+use crate::config::Config;
+use crate::geometry::{point_segment_distance, wall_distance, Vec2, WALL_NORMALS};
+use crate::heading::{unit, wrap};
+use crate::world::CONTACT_TOL;
+use std::f64::consts::TAU;
+
+/// The ring's layout.
+#[derive(Clone, Debug)]
+pub struct Ring {
+    /// Each sensor's angle from the heading, in `(-pi, pi]`.
+    pub angles: Vec<f64>,
+    /// Indices of the front-cone sensors (`|angle| < front_cone`).
+    pub front: Vec<usize>,
+    /// Where a ray starts and ends, from the robot's centre: the body
+    /// radius, and the body radius plus the range.
+    pub s0: f64,
+    pub s1: f64,
+    /// Radius of the bodies the rays meet.
+    pub body: f64,
+}
+
+/// What one ray sees: the distance from the sensor to the first thing on
+/// it, and which robot that is (`None`: a wall).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hit {
+    pub sensor: usize,
+    pub distance: f64,
+    pub robot: Option<usize>,
+}
+
+impl Ring {
+    pub fn new(cfg: &Config) -> Self {
+        let n = cfg.ir_sensors.max(1) as usize;
+        let cone = cfg.ir_front_cone_deg.to_radians();
+        let angles: Vec<f64> = (0..n)
+            .map(|k| {
+                let a = wrap((k as f64 + 0.5) * TAU / n as f64);
+                // wrap gives [-pi, pi); a sensor exactly behind reads +pi.
+                if a == -std::f64::consts::PI {
+                    -a
+                } else {
+                    a
+                }
+            })
+            .collect();
+        let front = (0..n).filter(|&k| angles[k].abs() < cone).collect();
+        Ring {
+            angles,
+            front,
+            s0: cfg.robot_radius,
+            s1: cfg.robot_radius + cfg.ir_range,
+            body: cfg.robot_radius,
+        }
+    }
+
+    /// Ray `k`'s segment, relative to the robot's centre, for heading `h`.
+    pub fn segment(&self, k: usize, h: f64) -> (Vec2, Vec2) {
+        let u = unit(h + self.angles[k]);
+        (u * self.s0, u * self.s1)
+    }
+
+    /// The largest centre-to-centre distance at which a ray can meet a body.
+    pub fn reach(&self) -> f64 {
+        self.s1 + self.body
+    }
+
+    /// Distance along ray `k` (robot at `p` with heading `h`) to a body
+    /// centred at `c`, if the ray meets it.
+    pub fn ray_disc(&self, k: usize, p: Vec2, h: f64, c: Vec2) -> Option<f64> {
+        let (a, b) = self.segment(k, h);
+        if point_segment_distance(c - p, a, b) > self.body + CONTACT_TOL {
+            return None;
+        }
+        let u = unit(h + self.angles[k]);
+        let w = c - (p + a);
+        let proj = w.dot(&u);
+        let cc = w.norm_squared() - self.body * self.body;
+        if cc <= 0.0 {
+            return Some(0.0);
+        }
+        let disc = (proj * proj - cc).max(0.0);
+        Some((proj - disc.sqrt()).clamp(0.0, self.s1 - self.s0))
+    }
+
+    /// Distance along ray `k` to wall `w` of an arena of `side`, if it meets it.
+    pub fn ray_wall(&self, k: usize, p: Vec2, h: f64, w: usize, side: f64) -> Option<f64> {
+        let u = unit(h + self.angles[k]);
+        let n = Vec2::from(WALL_NORMALS[w]);
+        let toward = -u.dot(&n);
+        if toward <= 0.0 {
+            return None;
+        }
+        let d = wall_distance(w, side, p) - self.s0 * toward;
+        let s = d / toward;
+        (s <= self.s1 - self.s0 + CONTACT_TOL).then(|| s.max(0.0))
+    }
+
+    /// The outward normal's direction of wall `w`.
+    pub fn wall_direction(w: usize) -> f64 {
+        let n = Vec2::from(WALL_NORMALS[w]);
+        (-n.y).atan2(-n.x)
+    }
+
+    /// Every lit sensor of a robot at `p` with heading `h`, against the
+    /// bodies at `others` (`(id, centre)`, any order) and the walls: for each
+    /// sensor the nearest hit, a robot winning a tie against a wall and the
+    /// lower id winning a tie between robots.
+    pub fn read(&self, p: Vec2, h: f64, others: &[(usize, Vec2)], side: f64) -> Vec<Hit> {
+        let mut hits = Vec::new();
+        for k in 0..self.angles.len() {
+            let mut best: Option<Hit> = None;
+            let mut offer = |distance: f64, robot: Option<usize>| {
+                let better = match best {
+                    None => true,
+                    Some(b) => {
+                        distance < b.distance
+                            || distance == b.distance
+                                && match (robot, b.robot) {
+                                    (Some(x), Some(y)) => x < y,
+                                    (Some(_), None) => true,
+                                    _ => false,
+                                }
+                    }
+                };
+                if better {
+                    best = Some(Hit {
+                        sensor: k,
+                        distance,
+                        robot,
+                    });
+                }
+            };
+            for &(j, c) in others {
+                if let Some(d) = self.ray_disc(k, p, h, c) {
+                    offer(d, Some(j));
+                }
+            }
+            for w in 0..4 {
+                if let Some(d) = self.ray_wall(k, p, h, w, side) {
+                    offer(d, None);
+                }
+            }
+            hits.extend(best);
+        }
+        hits
+    }
+
+    /// Whether sensor `k` is in the front cone.
+    pub fn is_front(&self, k: usize) -> bool {
+        self.front.binary_search(&k).is_ok()
+    }
+
+    /// The largest reach of the front rays toward a wall whose outward
+    /// normal is `n_out`, for heading `h`: the ray tips' furthest extent
+    /// along `n_out` (0 if no front ray points toward it).
+    pub fn front_extent(&self, h: f64, n_out: Vec2) -> f64 {
+        self.front
+            .iter()
+            .map(|&k| self.s1 * unit(h + self.angles[k]).dot(&n_out))
+            .fold(0.0, f64::max)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ring() -> Ring {
+        Ring::new(&Config::default())
+    }
+
+    #[test]
+    fn foot_bot_layout() {
+        let r = ring();
+        assert_eq!(r.angles.len(), 24);
+        assert!((r.angles[0] - 7.5f64.to_radians()).abs() < 1e-12);
+        // The 10 sensors within 70 degrees: +-7.5 ... +-67.5.
+        assert_eq!(r.front.len(), 10);
+        assert!((r.reach() - 0.27).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_body_ahead_lights_the_front_and_a_wall_too() {
+        let r = ring();
+        let p = Vec2::new(1.0, 1.0);
+        // A body 0.25 m straight ahead (gap 0.08 m): the two central rays see it.
+        let hits = r.read(p, 0.0, &[(3, Vec2::new(1.25, 1.0))], 4.0);
+        let front: Vec<_> = hits.iter().filter(|h| r.is_front(h.sensor)).collect();
+        assert!(!front.is_empty() && front.iter().all(|h| h.robot == Some(3)));
+        let d = front.iter().map(|h| h.distance).fold(f64::INFINITY, f64::min);
+        assert!((d - (0.25 - 0.17) / 7.5f64.to_radians().cos()).abs() < 2e-3, "{d}");
+        // Facing the wall x = 0 from 0.15 m: ray tips reach 0.185 m.
+        let hits = r.read(Vec2::new(0.15, 2.0), std::f64::consts::PI, &[], 4.0);
+        assert!(hits.iter().any(|h| r.is_front(h.sensor) && h.robot.is_none()));
+        // Nothing within range: nothing lit.
+        assert!(r.read(p, 0.0, &[(3, Vec2::new(1.3, 1.0))], 4.0).is_empty());
+    }
+}
