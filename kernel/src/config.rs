@@ -110,6 +110,10 @@ pub struct Config {
     /// IR ring: a new heading must be at least this far from every lit
     /// sensor (reference: 75 degrees, so the front cone is clear after the turn).
     pub ir_free_margin_deg: f64,
+    /// IR ring: new headings are chosen on a grid of this step relative to
+    /// the current heading (the reference's 2.5 degrees, a Search turn then
+    /// jittered by half a step); 0: from the continuous free set.
+    pub ir_heading_grid_deg: f64,
     /// Distance between the wheels; in-place turns run at 2 v / wheel_axis
     /// (foot-bot: 0.14 m, 1.43 rad/s). 0: instantaneous turns.
     pub wheel_axis: f64,
@@ -200,6 +204,7 @@ impl Default for Config {
             ir_sensors: 24,
             ir_front_cone_deg: 70.0,
             ir_free_margin_deg: 75.0,
+            ir_heading_grid_deg: 2.5,
             wheel_axis: 0.14,
             goal_rotate_deg: 45.0,
             ground_sensors: vec![

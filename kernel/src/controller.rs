@@ -331,17 +331,35 @@ impl Sim<'_> {
             }
         }
         let lit: Vec<f64> = hits.iter().map(|x| h + self.ring.angles[x.sensor]).collect();
-        let free = FreeSet::new(&lit, self.free_margin);
         let boxed_in = self.boxed_in(i);
-        let state = self.world.robots[i].state;
+        let goal_directed = self.world.robots[i].state.is_goal_directed();
+        let step = self.cfg.ir_heading_grid_deg.to_radians();
         let choice = if boxed_in {
             None
-        } else if state.is_goal_directed() {
-            free.nearest(self.goal_heading(i))
-                .map(|h| (h, AfterTurn::SideStep))
+        } else if step > 0.0 {
+            // The reference's grid: the free heading nearest the goal, or a
+            // uniformly chosen free one jittered within its grid cell.
+            let free = heading::free_on_grid(wrap(h), &lit, self.free_margin, step);
+            if goal_directed {
+                heading::nearest_on_grid(&free, self.goal_heading(i))
+                    .map(|h| (h, AfterTurn::SideStep))
+            } else if free.is_empty() {
+                None
+            } else {
+                let rng = &mut self.world.robots[i].heading_rng;
+                let k = ((rng.random::<f64>() * free.len() as f64) as usize).min(free.len() - 1);
+                let jitter = (rng.random::<f64>() - 0.5) * step;
+                Some((wrap(free[k] + jitter), AfterTurn::Walk))
+            }
         } else {
-            let u: f64 = self.world.robots[i].heading_rng.random();
-            free.uniform(u).map(|h| (h, AfterTurn::Walk))
+            let free = FreeSet::new(&lit, self.free_margin);
+            if goal_directed {
+                free.nearest(self.goal_heading(i))
+                    .map(|h| (h, AfterTurn::SideStep))
+            } else {
+                let u: f64 = self.world.robots[i].heading_rng.random();
+                free.uniform(u).map(|h| (h, AfterTurn::Walk))
+            }
         };
         match choice {
             Some((h, then)) => self.turn(i, h, then),

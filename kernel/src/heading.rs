@@ -231,6 +231,31 @@ impl FreeSet {
     }
 }
 
+/// The reference's free headings on a grid: from heading `h`, the
+/// relative headings `k step` (k from -pi/step up to, not including, +pi/step,
+/// in that order) at least `margin` from every lit direction in `lit`
+/// (absolute). Returned as absolute headings, in grid order.
+pub fn free_on_grid(h: f64, lit: &[f64], margin: f64, step: f64) -> Vec<f64> {
+    let k_max = (PI / step).round() as i64;
+    (-k_max..k_max)
+        .map(|k| k as f64 * step)
+        .filter(|&rel| lit.iter().all(|&a| wrap(a - h - rel).abs() >= margin))
+        .map(|rel| wrap(h + rel))
+        .collect()
+}
+
+/// The grid heading nearest `goal`: the first in grid order on a tie.
+pub fn nearest_on_grid(free: &[f64], goal: f64) -> Option<f64> {
+    let mut best: Option<(f64, f64)> = None;
+    for &g in free {
+        let d = wrap(g - goal).abs();
+        if best.is_none_or(|(bd, _)| d < bd - 1e-12) {
+            best = Some((d, g));
+        }
+    }
+    best.map(|(_, g)| g)
+}
+
 /// Unit vector of a heading.
 pub fn unit(heading: f64) -> Vec2 {
     Vec2::new(heading.cos(), heading.sin())
