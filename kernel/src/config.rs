@@ -130,6 +130,11 @@ pub struct Config {
     pub start_placement: StartPlacement,
     /// Random start: smallest gap between two bodies (reference: 0.03 m).
     pub start_clearance: f64,
+    /// The controller reads its sensors and acts at control ticks only (the
+    /// reference's 10 Hz controller): a cue is acted on at the first tick at
+    /// which it holds, and an in-place turn ends on a tick. False: at the
+    /// instant the cue appears. Sensing "ir" only.
+    pub sampled_control: bool,
     /// A capturing robot gives up at T2 and loses its item when it leaves
     /// camera range (the reference's Capture rules).
     pub capture_gives_up: bool,
@@ -215,6 +220,7 @@ impl Default for Config {
             ],
             start_placement: StartPlacement::Random,
             start_clearance: 0.03,
+            sampled_control: true,
             capture_gives_up: true,
             sensing_gap: 0.03,
             obstacle_awareness: 0.05,

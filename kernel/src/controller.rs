@@ -73,20 +73,16 @@ impl Sim<'_> {
                 self.avoid(b, a);
             }
             Event::BodyContact { other, .. } => {
-                // Bodies touch (only when sensing did not prevent it, mostly
-                // a capturing robot's dash): each robot driving into the
-                // other slides along it if its item is still reachable, else
-                // reacts as to a seen obstacle.
+                // Bodies touch (when the rays did not see it coming, mostly a
+                // capturing robot's dash): physics, not the controller. Each
+                // robot driving into the other slides along it until the next
+                // control tick, when its controller looks again.
                 for (a, b) in [(i.min(other), i.max(other)), (i.max(other), i.min(other))] {
                     let (ra, rb) = (&self.world.robots[a], &self.world.robots[b]);
                     let n = rb.pos(t) - ra.pos(t);
-                    if ra.v.dot(&n) > 0.0 && ra.state.is_mobile() {
+                    if ra.v.dot(&n) > 0.0 {
                         self.diag.body_contacts += 1;
-                        if ra.state == State::Capture && self.target_reachable(a) {
-                            self.slide(a, n);
-                        } else {
-                            self.manoeuvre(a, Trigger::Robot(b));
-                        }
+                        self.slide(a, n);
                     }
                 }
             }
@@ -99,7 +95,8 @@ impl Sim<'_> {
             Event::WallContact { wall } => {
                 if ir {
                     self.diag.body_contacts += 1;
-                    self.manoeuvre(i, Trigger::Wall(wall));
+                    let out = -Vec2::from(crate::geometry::WALL_NORMALS[wall]);
+                    self.slide(i, out);
                 } else {
                     self.evade(i);
                 }
@@ -148,8 +145,14 @@ impl Sim<'_> {
                 }
             }
             Event::SideStepEnd => {
+                // The side-step's leg is over, or a slide: the controller
+                // heads for its goal again (Search walks on).
                 self.world.robots[i].maneuver = Maneuver::Cruise;
-                self.seek_goal(i);
+                if ir && !self.world.robots[i].state.is_goal_directed() {
+                    self.walk_on(i);
+                } else {
+                    self.seek_goal(i);
+                }
             }
             Event::Retry => {
                 self.world.robots[i].maneuver = Maneuver::Cruise;
@@ -428,12 +431,12 @@ impl Sim<'_> {
         }
     }
 
-    /// A dashing robot whose body meets another's at `toward` (from its
-    /// centre to the other's) slides along it for one control period: its
+    /// A robot whose body meets another's (or a wall) at `toward` (from its
+    /// centre to the other's) slides along it until the next tick: its
     /// velocity loses the part pointing into the other body (the rest is
     /// tangent, plus a millionth of the speed outward, so the bodies part at
-    /// once), its heading stays on the item. Wedged (the slide would push
-    /// into another body or a wall it touches), it stands for that period.
+    /// once), its heading stays. Wedged (the slide would push into another
+    /// body or a wall it touches), it stands meanwhile.
     fn slide(&mut self, i: usize, toward: Vec2) {
         let t = self.now.t;
         let r = &self.world.robots[i];
@@ -466,7 +469,7 @@ impl Sim<'_> {
             heading: wrap(r.heading_at(self.now.t)),
             omega: 0.0,
         };
-        let until = self.now.t + self.cfg.control_period;
+        let until = crate::sim::tick_after(t, self.cfg.control_period);
         let state = r.state;
         self.set_motion(i, m, state, Maneuver::Slide { until });
     }
@@ -608,11 +611,22 @@ impl Sim<'_> {
             return;
         }
         let state = self.world.robots[i].state;
-        let until = t + delta.abs() / self.turn_rate;
+        let mut until = t + delta.abs() / self.turn_rate;
+        let mut rate = self.turn_rate;
+        if self.cfg.sampled_control {
+            // The reference shortens its last step to land on the heading
+            // at a tick: the turn ends at the first tick it can reach.
+            let period = self.cfg.control_period;
+            until = crate::sim::tick_at_or_after(until, period);
+            if until <= t {
+                until = crate::sim::tick_after(t, period);
+            }
+            rate = delta.abs() / (until - t);
+        }
         let m = Motion {
             v: Vec2::zeros(),
             heading: h,
-            omega: delta.signum() * self.turn_rate,
+            omega: delta.signum() * rate,
         };
         let target = h + delta;
         self.set_motion(

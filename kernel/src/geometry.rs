@@ -102,137 +102,112 @@ pub fn wall_contact(w: usize, side: f64, radius: f64, p: Vec2, v: Vec2) -> Optio
     .map(|hit| hit.time_of_impact)
 }
 
-/// First time `t >= 0` at which a point moving as `p + v t` is farther
-/// than `radius` from `c` (leaves the disc). A point on its way in (even
-/// one a rounding error outside, as when it has just been seen entering)
-/// leaves when it has crossed; one outside and not coming in, at once; a
-/// point that does not move never leaves (it stays where it was seen).
-pub fn point_leaves_disc(p: Vec2, v: Vec2, c: Vec2, radius: f64) -> Option<f64> {
+/// A closed interval of times `[start, end]` (`end` may be infinite), from
+/// the instant the motions were taken at: when a cue holds.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Span {
+    pub start: f64,
+    pub end: f64,
+}
+
+impl Span {
+    /// The part of `[start, end]` at or after 0, if any.
+    pub fn new(start: f64, end: f64) -> Option<Span> {
+        (start <= end && end >= 0.0).then(|| Span {
+            start: start.max(0.0),
+            end,
+        })
+    }
+
+    /// Both at once.
+    pub fn intersect(self, o: Span) -> Option<Span> {
+        Span::new(self.start.max(o.start), self.end.min(o.end))
+    }
+
+    /// The smallest span holding both (for the overlapping parts of one
+    /// convex set met by one line).
+    fn hull(a: Option<Span>, b: Option<Span>) -> Option<Span> {
+        match (a, b) {
+            (Some(a), Some(b)) => Some(Span {
+                start: a.start.min(b.start),
+                end: a.end.max(b.end),
+            }),
+            (a, b) => a.or(b),
+        }
+    }
+
+    /// The earlier of two spans (by start), for cues that may hold on
+    /// several disjoint spans of which only the first matters.
+    pub fn earlier(a: Option<Span>, b: Option<Span>) -> Option<Span> {
+        match (a, b) {
+            (Some(x), Some(y)) => Some(if y.start < x.start { y } else { x }),
+            (a, b) => a.or(b),
+        }
+    }
+}
+
+/// When `p + v t` lies in the disc of `radius` about `c`.
+pub fn disc_span(p: Vec2, v: Vec2, c: Vec2, radius: f64) -> Option<Span> {
     let d = p - c;
     let cc = d.norm_squared() - radius * radius;
     let a = v.norm_squared();
     if a == 0.0 {
-        return None;
+        return (cc <= 0.0).then_some(Span {
+            start: 0.0,
+            end: f64::INFINITY,
+        });
     }
     let b = d.dot(&v);
     let disc = b * b - a * cc;
     if disc < 0.0 {
-        return Some(0.0);
-    }
-    // The larger root of a t^2 + 2 b t + cc = 0, in the form that does not cancel.
-    let t = if b >= 0.0 {
-        -cc / (b + disc.sqrt())
-    } else {
-        (disc.sqrt() - b) / a
-    };
-    Some(t.max(0.0))
-}
-
-/// First time `t >= 0` at which every point `p_k + v t` lies in the disc
-/// of `radius` about `c` at once: the latest entry, if no point has left
-/// by then (a point may cross a chord and leave again).
-pub fn points_all_in_disc(points: &[Vec2], v: Vec2, c: Vec2, radius: f64) -> Option<f64> {
-    if let [p] = points {
-        return point_enters_disc(*p, v, c, radius);
-    }
-    let (mut lo, mut hi) = (0.0f64, f64::INFINITY);
-    for &p in points {
-        lo = lo.max(point_enters_disc(p, v, c, radius)?);
-        hi = hi.min(point_leaves_disc(p, v, c, radius).unwrap_or(f64::INFINITY));
-    }
-    (lo <= hi).then_some(lo)
-}
-
-/// First `t` in `[0, horizon]` at which every point `centre + R(h) o_k`
-/// of a body turning in place (heading `h0 + omega t`, `omega != 0`) lies
-/// in the disc of `radius` about `c`. Point k is inside exactly when its
-/// angle from the direction `c -> centre` is at least an angle fixed by
-/// the distances, so the headings that put them all inside are the circle
-/// less one arc per point (`heading::FreeSet`).
-pub fn turning_points_all_in_disc(
-    centre: Vec2,
-    offsets: &[Vec2],
-    h0: f64,
-    omega: f64,
-    c: Vec2,
-    radius: f64,
-    horizon: f64,
-) -> Option<f64> {
-    let d = centre - c;
-    let dist = d.norm();
-    let gamma = d.y.atan2(d.x);
-    let mut bans = Vec::with_capacity(offsets.len());
-    for o in offsets {
-        let rho = o.norm();
-        if rho == 0.0 || dist == 0.0 {
-            if (dist + rho) > radius {
-                return None;
-            }
-            continue;
-        }
-        let kappa = (radius * radius - dist * dist - rho * rho) / (2.0 * rho * dist);
-        if kappa < -1.0 {
-            return None;
-        }
-        if kappa < 1.0 {
-            bans.push((gamma - o.y.atan2(o.x), kappa.acos()));
-        }
-    }
-    crate::heading::FreeSet::without(bans).first_entry(h0, omega, horizon)
-}
-
-/// First time `t >= 0` at which a point moving as `q + w t` comes within
-/// `radius` of the fixed segment `[a, b]` (enters the capsule around it).
-/// Already within: `Some(0.0)`, whatever the motion (an IR ray is lit by
-/// whatever lies on it).
-pub fn point_enters_capsule(q: Vec2, w: Vec2, a: Vec2, b: Vec2, radius: f64) -> Option<f64> {
-    if point_segment_distance(q, a, b) <= radius {
-        return Some(0.0);
-    }
-    let ww = w.norm_squared();
-    if ww == 0.0 {
         return None;
     }
-    let mut best: Option<f64> = None;
-    let mut offer = |t: f64| {
-        if t >= 0.0 && best.is_none_or(|b| t < b) {
-            best = Some(t);
-        }
+    // Roots of a t^2 + 2 b t + cc = 0, each in the form that does not cancel.
+    let sq = disc.sqrt();
+    let (lo, hi) = if b >= 0.0 {
+        let q = -(b + sq);
+        (q / a, cc / q)
+    } else {
+        let q = sq - b;
+        (cc / q, q / a)
     };
-    // The two end discs.
-    for c in [a, b] {
-        if let Some(t) = point_enters_disc_moving(q - c, w, radius) {
-            offer(t);
-        }
+    Span::new(lo.min(hi), lo.max(hi))
+}
+
+/// When `x0 + rate t` lies in `[min, max]`.
+fn linear_span(x0: f64, rate: f64, min: f64, max: f64) -> Option<Span> {
+    if rate == 0.0 {
+        return (x0 >= min && x0 <= max).then_some(Span {
+            start: 0.0,
+            end: f64::INFINITY,
+        });
     }
-    // The slab between them: 0 <= lon <= len and |lat| <= radius, both linear in t.
+    let (t1, t2) = ((min - x0) / rate, (max - x0) / rate);
+    Span::new(t1.min(t2), t1.max(t2))
+}
+
+/// When `x0 + rate t <= limit`.
+pub fn below_span(x0: f64, rate: f64, limit: f64) -> Option<Span> {
+    linear_span(x0, rate, f64::NEG_INFINITY, limit)
+}
+
+/// When a point moving as `q + w t` is within `radius` of the fixed
+/// segment `[a, b]` (inside the capsule about it): an IR ray meets a body.
+/// The capsule is convex, so a line meets it in one interval, the hull of
+/// where it meets the two end discs and the slab between them.
+pub fn capsule_span(q: Vec2, w: Vec2, a: Vec2, b: Vec2, radius: f64) -> Option<Span> {
+    let ends = Span::hull(disc_span(q, w, a, radius), disc_span(q, w, b, radius));
     let ab = b - a;
     let len = ab.norm();
-    if len > 0.0 {
-        let e = ab / len;
-        let n = Vec2::new(-e.y, e.x);
-        let d = q - a;
-        let mut lo = 0.0f64;
-        let mut hi = f64::INFINITY;
-        for (x0, rate, min, max) in [
-            (d.dot(&e), w.dot(&e), 0.0, len),
-            (d.dot(&n), w.dot(&n), -radius, radius),
-        ] {
-            if rate == 0.0 {
-                if x0 < min || x0 > max {
-                    return best;
-                }
-            } else {
-                let (t1, t2) = ((min - x0) / rate, (max - x0) / rate);
-                lo = lo.max(t1.min(t2));
-                hi = hi.min(t1.max(t2));
-            }
-        }
-        if lo <= hi {
-            offer(lo);
-        }
+    if len == 0.0 {
+        return ends;
     }
-    best
+    let e = ab / len;
+    let n = Vec2::new(-e.y, e.x);
+    let d = q - a;
+    let slab = linear_span(d.dot(&e), w.dot(&e), 0.0, len)
+        .and_then(|s| s.intersect(linear_span(d.dot(&n), w.dot(&n), -radius, radius)?));
+    Span::hull(ends, slab)
 }
 
 /// Distance from `p` to the segment `[a, b]`.
@@ -247,21 +222,56 @@ pub fn point_segment_distance(p: Vec2, a: Vec2, b: Vec2) -> f64 {
     (p - (a + ab * s)).norm()
 }
 
-/// First `t >= 0` at which `d + w t` enters the disc of `radius` about
-/// the origin, from outside (`d` outside the disc).
-fn point_enters_disc_moving(d: Vec2, w: Vec2, radius: f64) -> Option<f64> {
-    let a = w.norm_squared();
-    let b = d.dot(&w);
-    let c = d.norm_squared() - radius * radius;
-    if b >= 0.0 || a == 0.0 {
-        return None;
+/// When every point `p_k + v t` lies in the disc of `radius` about `c` at
+/// once (the nest under all ground sensors).
+pub fn all_in_disc_span(points: &[Vec2], v: Vec2, c: Vec2, radius: f64) -> Option<Span> {
+    let mut acc = Span {
+        start: 0.0,
+        end: f64::INFINITY,
+    };
+    for &p in points {
+        acc = acc.intersect(disc_span(p, v, c, radius)?)?;
     }
-    let disc = b * b - a * c;
-    if disc < 0.0 {
-        return None;
+    Some(acc)
+}
+
+/// When, within `[0, horizon]`, every point `centre + R(h) o_k` of a body
+/// turning in place (heading `h0 + omega t`, `omega != 0`) lies in the disc
+/// of `radius` about `c` (the first such span). Point k is inside exactly
+/// when its angle from the direction `c -> centre` is at least an angle
+/// fixed by the distances, so the headings that put them all inside are
+/// the circle less one arc per point (`heading::FreeSet`).
+pub fn turning_all_in_disc_span(
+    centre: Vec2,
+    offsets: &[Vec2],
+    h0: f64,
+    omega: f64,
+    c: Vec2,
+    radius: f64,
+    horizon: f64,
+) -> Option<Span> {
+    let d = centre - c;
+    let dist = d.norm();
+    let gamma = d.y.atan2(d.x);
+    let mut bans = Vec::with_capacity(offsets.len());
+    for o in offsets {
+        let rho = o.norm();
+        if rho == 0.0 || dist == 0.0 {
+            if dist + rho > radius {
+                return None;
+            }
+            continue;
+        }
+        let kappa = (radius * radius - dist * dist - rho * rho) / (2.0 * rho * dist);
+        if kappa < -1.0 {
+            return None;
+        }
+        if kappa < 1.0 {
+            bans.push((gamma - o.y.atan2(o.x), kappa.acos()));
+        }
     }
-    // The smaller root, in the form that does not cancel.
-    Some(c / (-b + disc.sqrt()))
+    let (start, end) = crate::heading::FreeSet::without(bans).first_span(h0, omega, horizon)?;
+    Span::new(start, end)
 }
 
 /// Half-width of the set of directions `phi` (about the disc's bearing)
@@ -311,25 +321,34 @@ pub fn ray_wall_half_width(d: f64, s1: f64) -> Option<f64> {
     (d < s1).then(|| (d / s1).max(-1.0).acos())
 }
 
-/// First `t` in `[0, horizon]` at which the direction `phi0 + omega t`
-/// (`omega != 0`) lies within `half` of `beta`, modulo a full turn.
-pub fn angle_enters(phi0: f64, omega: f64, beta: f64, half: f64, horizon: f64) -> Option<f64> {
+/// When, within `[0, horizon]`, the direction `phi0 + omega t`
+/// (`omega != 0`) lies within `half` of `beta` (the first such span; a turn
+/// of less than a full circle meets an interval of directions once).
+pub fn angle_span(phi0: f64, omega: f64, beta: f64, half: f64, horizon: f64) -> Option<Span> {
     use std::f64::consts::{PI, TAU};
     if half >= PI {
-        return Some(0.0);
+        return Span::new(0.0, horizon);
     }
-    // Offset of the direction from the interval's near edge, in the sense of rotation.
     let x = crate::heading::wrap(phi0 - beta);
-    if x.abs() <= half {
-        return Some(0.0);
-    }
-    let gap = if omega > 0.0 {
-        (-half - x).rem_euclid(TAU)
+    let rate = omega.abs();
+    // Angle still to turn, in the sense of rotation, to reach the interval's
+    // near edge, and across it.
+    let (to_edge, across) = if x.abs() <= half {
+        let left = if omega > 0.0 { half - x } else { x + half };
+        (0.0, left)
     } else {
-        (x - half).rem_euclid(TAU)
+        let gap = if omega > 0.0 {
+            (-half - x).rem_euclid(TAU)
+        } else {
+            (x - half).rem_euclid(TAU)
+        };
+        (gap, gap + 2.0 * half)
     };
-    let t = gap / omega.abs();
-    (t <= horizon).then_some(t)
+    let start = to_edge / rate;
+    (start <= horizon).then(|| Span {
+        start,
+        end: (across / rate).min(horizon),
+    })
 }
 
 /// First time `t >= 0` at which a point moving as `p + v t` enters the disc

@@ -164,21 +164,32 @@ impl FreeSet {
         FreeSet { arcs }
     }
 
-    /// First `t` in `[0, horizon]` at which a heading turning as
-    /// `h0 + omega t` (`omega != 0`) is in the set.
-    pub fn first_entry(&self, h0: f64, omega: f64, horizon: f64) -> Option<f64> {
-        if self.contains(h0) {
-            return Some(0.0);
-        }
-        let gap = |&(lo, hi): &(f64, f64)| {
-            if omega > 0.0 {
-                (lo - h0).rem_euclid(TAU)
+    /// The first span of `t` in `[0, horizon]` during which a heading
+    /// turning as `h0 + omega t` (`omega != 0`) is in the set.
+    pub fn first_span(&self, h0: f64, omega: f64, horizon: f64) -> Option<(f64, f64)> {
+        let rate = omega.abs();
+        // For each arc: the angle to turn to enter it (0 if inside) and to leave it.
+        let through = |&(lo, hi): &(f64, f64)| {
+            let width = hi - lo;
+            let into = (h0 - lo).rem_euclid(TAU);
+            if into <= width {
+                let left = if omega > 0.0 { width - into } else { into };
+                (0.0, left)
+            } else if omega > 0.0 {
+                let gap = (lo - h0).rem_euclid(TAU);
+                (gap, gap + width)
             } else {
-                (h0 - hi).rem_euclid(TAU)
+                let gap = (h0 - hi).rem_euclid(TAU);
+                (gap, gap + width)
             }
         };
-        let t = self.arcs.iter().map(gap).fold(f64::INFINITY, f64::min) / omega.abs();
-        (t <= horizon).then_some(t)
+        let (enter, leave) = self
+            .arcs
+            .iter()
+            .map(through)
+            .min_by(|a, b| a.0.total_cmp(&b.0))?;
+        let start = enter / rate;
+        (start <= horizon).then(|| (start, (leave / rate).min(horizon)))
     }
 
     /// No free heading: a deadlock.

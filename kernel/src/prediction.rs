@@ -23,9 +23,9 @@
 use crate::config::SensingModel;
 use crate::event_queue::{Event, EventKey};
 use crate::geometry::{
-    angle_enters, disc_contact, point_enters_capsule, point_enters_disc, point_leaves_disc,
-    points_all_in_disc, ray_disc_half_width, ray_wall_half_width, turning_points_all_in_disc,
-    wall_contact, wall_distance, Vec2, WALL_NORMALS,
+    all_in_disc_span, angle_span, below_span, capsule_span, disc_contact, disc_span,
+    point_enters_disc, ray_disc_half_width, ray_wall_half_width, turning_all_in_disc_span,
+    wall_contact, wall_distance, Span, Vec2, WALL_NORMALS,
 };
 use crate::ir_ring::Ring;
 use crate::sampler::next_candidate;
@@ -52,62 +52,81 @@ fn watch(r: &Robot) -> Watch {
     }
 }
 
-/// First time (from `t0`) at which driving robot `a`'s front rays meet
-/// robot `b`'s body, both positions and `a`'s heading taken at `t0`.
-fn rays_meet_body(ring: &Ring, a: &Robot, b: &Robot, t0: f64) -> Option<f64> {
-    let q = b.pos(t0) - a.pos(t0);
-    let w = b.v - a.v;
-    point_enters_disc(q, w, Vec2::zeros(), ring.reach())?;
-    let h = a.heading_at(t0);
-    ring.front
-        .iter()
-        .filter_map(|&k| {
-            let (s, e) = ring.segment(k, h);
-            point_enters_capsule(q, w, s, e, ring.body)
-        })
-        .min_by(f64::total_cmp)
-        .map(|dt| t0 + dt)
+/// When a robot's controller acts on a cue that holds over a span of time:
+/// at the span's start (exact), or, with `sampled_control`, at the first
+/// control tick within it (the reference's 10 Hz controller reads its
+/// sensors at ticks; a cue that comes and goes between two ticks is never
+/// seen). Never before `now`.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Cues {
+    pub period: f64,
+    pub sampled: bool,
+    pub now: f64,
 }
 
-/// First time (from `t0`, before the turn ends) at which turning robot
-/// `a`'s front rays sweep onto standing robot `b`'s body.
-fn sweep_meets_body(ring: &Ring, a: &Robot, b: &Robot, t0: f64, until: f64) -> Option<f64> {
+impl Cues {
+    /// The action time for a cue holding on `span`, measured from `t0`.
+    pub fn when(&self, t0: f64, span: Span) -> Option<f64> {
+        let start = (t0 + span.start).max(self.now);
+        let end = t0 + span.end;
+        if start > end {
+            return None;
+        }
+        if !self.sampled {
+            return Some(start);
+        }
+        let t = crate::sim::tick_at_or_after(start, self.period);
+        (t <= end).then_some(t)
+    }
+}
+
+fn earliest(times: impl Iterator<Item = Option<f64>>) -> Option<f64> {
+    times.flatten().min_by(f64::total_cmp)
+}
+
+/// When (from `t0`) driving robot `a`'s controller acts on its front rays
+/// meeting robot `b`'s body, positions and `a`'s heading taken at `t0`.
+fn rays_meet_body(ring: &Ring, cues: Cues, a: &Robot, b: &Robot, t0: f64) -> Option<f64> {
+    let q = b.pos(t0) - a.pos(t0);
+    let w = b.v - a.v;
+    disc_span(q, w, Vec2::zeros(), ring.reach())?;
+    let h = a.heading_at(t0);
+    earliest(ring.front.iter().map(|&k| {
+        let (s, e) = ring.segment(k, h);
+        cues.when(t0, capsule_span(q, w, s, e, ring.body)?)
+    }))
+}
+
+/// When (from `t0`, before the turn ends at `until`) turning robot `a`'s
+/// controller acts on its front rays sweeping onto standing robot `b`.
+fn sweep_meets_body(ring: &Ring, cues: Cues, a: &Robot, b: &Robot, t0: f64, until: f64) -> Option<f64> {
     let d = b.pos(t0) - a.pos(t0);
     let half = ray_disc_half_width(d.norm(), ring.s0, ring.s1, ring.body)?;
     let beta = d.y.atan2(d.x);
     let h = a.heading_at(t0);
-    ring.front
-        .iter()
-        .filter_map(|&k| angle_enters(h + ring.angles[k], a.omega, beta, half, until - t0))
-        .min_by(f64::total_cmp)
-        .map(|dt| t0 + dt)
+    earliest(ring.front.iter().map(|&k| {
+        cues.when(t0, angle_span(h + ring.angles[k], a.omega, beta, half, until - t0)?)
+    }))
 }
 
-/// First time at which robot `r`'s front rays meet wall `w`: driving, the
-/// rays' reach toward the wall is fixed and the distance to it linear;
-/// turning, the rays sweep onto it.
-fn rays_meet_wall(ring: &Ring, r: &Robot, watch: Watch, w: usize, side: f64, until: f64) -> Option<f64> {
+/// When robot `r`'s controller acts on its front rays meeting wall `w`:
+/// driving, the rays' reach toward the wall is fixed and the distance to it
+/// linear; turning, the rays sweep onto it.
+fn rays_meet_wall(ring: &Ring, cues: Cues, r: &Robot, watch: Watch, w: usize, side: f64, until: f64) -> Option<f64> {
     let n_in = Vec2::from(WALL_NORMALS[w]);
     let d = wall_distance(w, side, r.p);
     match watch {
         Watch::Rays => {
             let reach = ring.front_extent(r.heading, -n_in);
-            if d <= reach {
-                return Some(r.t_ref);
-            }
-            let rate = r.v.dot(&n_in);
-            (rate < 0.0).then(|| r.t_ref + (d - reach) / -rate)
+            cues.when(r.t_ref, below_span(d, r.v.dot(&n_in), reach)?)
         }
         Watch::Sweep => {
             let half = ray_wall_half_width(d, ring.s1)?;
             let beta = Ring::wall_direction(w);
-            ring.front
-                .iter()
-                .filter_map(|&k| {
-                    angle_enters(r.heading + ring.angles[k], r.omega, beta, half, until - r.t_ref)
-                })
-                .min_by(f64::total_cmp)
-                .map(|dt| r.t_ref + dt)
+            earliest(ring.front.iter().map(|&k| {
+                let span = angle_span(r.heading + ring.angles[k], r.omega, beta, half, until - r.t_ref)?;
+                cues.when(r.t_ref, span)
+            }))
         }
         Watch::Off => None,
     }
@@ -167,6 +186,7 @@ impl Sim<'_> {
             }
         } else {
             let ring = &self.ring;
+            let cues = self.cues();
             let mine = watch(r);
             for j in self.grid.robots_near(cell) {
                 let o = &self.world.robots[j];
@@ -190,9 +210,9 @@ impl Sim<'_> {
                 let theirs = watch(o);
                 for (seer, seen, w, reverse) in [(r, o, mine, false), (o, r, theirs, true)] {
                     let t = match w {
-                        Watch::Rays => rays_meet_body(ring, seer, seen, t0),
+                        Watch::Rays => rays_meet_body(ring, cues, seer, seen, t0),
                         Watch::Sweep if seen.v == Vec2::zeros() => {
-                            sweep_meets_body(ring, seer, seen, t0, turn_end(seer))
+                            sweep_meets_body(ring, cues, seer, seen, t0, turn_end(seer))
                         }
                         _ => None,
                     };
@@ -208,7 +228,8 @@ impl Sim<'_> {
             }
             if mine != Watch::Off {
                 for w in 0..4 {
-                    if let Some(t) = rays_meet_wall(ring, r, mine, w, self.world.side, turn_end(r)) {
+                    let side = self.world.side;
+                    if let Some(t) = rays_meet_wall(ring, cues, r, mine, w, side, turn_end(r)) {
                         best.offer(t.max(now), Event::RayWall { wall: w }, w as u64);
                     }
                 }
@@ -239,6 +260,17 @@ impl Sim<'_> {
         if r.state == State::Search || r.state == State::Capture && gives_up {
             best.offer((r.trip_start + self.t2).max(now), Event::SearchTimeout, 0);
         }
+        let ir = self.cfg.sensing == SensingModel::Ir;
+        let cues = self.cues();
+        // When the controller acts on a cue holding on a span (the IR robot:
+        // sampled or exact), or when the cue starts (the contact robot).
+        let enters = |p: Vec2, v: Vec2, c: Vec2, radius: f64, t0: f64| -> Option<f64> {
+            if ir {
+                cues.when(t0, disc_span(p, v, c, radius)?)
+            } else {
+                point_enters_disc(p, v, c, radius).map(|dt| (t0 + dt).max(now))
+            }
+        };
         match r.state {
             State::Search => {
                 // The item that enters camera range first; among items already
@@ -247,8 +279,7 @@ impl Sim<'_> {
                 for k in self.grid.food_near(cell) {
                     let f = &self.world.food[k];
                     let t0 = r.t_ref.max(f.t_spawn);
-                    if let Some(dt) = point_enters_disc(r.pos(t0), v, f.p, self.camera) {
-                        let te = (t0 + dt).max(now);
+                    if let Some(te) = enters(r.pos(t0), v, f.p, self.camera, t0) {
                         let d2 = (f.p - r.pos(te)).norm_squared();
                         if seen.is_none_or(|s| (te, d2, k) < s) {
                             seen = Some((te, d2, k));
@@ -264,43 +295,38 @@ impl Sim<'_> {
                 if let Some((slot, item)) = r.target {
                     let f = &self.world.food[slot];
                     let t0 = r.t_ref.max(f.t_spawn);
-                    if let Some(dt) = point_enters_disc(r.pos(t0), v, f.p, self.touch) {
-                        best.offer(
-                            (t0 + dt).max(now),
-                            Event::FoodTouched { slot, item },
-                            slot as u64,
-                        );
+                    if let Some(t) = enters(r.pos(t0), v, f.p, self.touch, t0) {
+                        best.offer(t, Event::FoodTouched { slot, item }, slot as u64);
                     }
-                    if gives_up {
-                        if let Some(dt) = point_leaves_disc(r.pos(t0), v, f.p, self.camera) {
-                            best.offer(
-                                (t0 + dt).max(now),
-                                Event::FoodOutOfRange { slot, item },
-                                slot as u64,
-                            );
-                        }
+                    // Out of range once the camera's span ends (a robot that
+                    // does not move keeps what it saw).
+                    let left = disc_span(r.pos(t0), v, f.p, self.camera).map_or(0.0, |s| s.end);
+                    let gone = Span::new(left, f64::INFINITY).and_then(|s| cues.when(t0, s));
+                    if let (true, Some(t)) = (gives_up, gone) {
+                        best.offer(t, Event::FoodOutOfRange { slot, item }, slot as u64);
                     }
                 }
             }
             State::Delivery | State::Return => {
+                // Arrived: every ground sensor on the nest.
                 let (c, nest_r) = (self.world.nest_c, self.world.nest_r);
-                let arrival = if r.omega != 0.0 {
-                    turning_points_all_in_disc(
-                        r.p,
-                        &self.ground,
-                        r.heading,
-                        r.omega,
-                        c,
-                        nest_r,
-                        turn_end(r) - r.t_ref,
-                    )
+                let arrival = if let (false, [o]) = (ir, self.ground.as_slice()) {
+                    let p = r.p + nalgebra::Rotation2::new(r.heading) * o;
+                    point_enters_disc(p, v, c, nest_r).map(|dt| (r.t_ref + dt).max(now))
                 } else {
-                    let rot = nalgebra::Rotation2::new(r.heading);
-                    let points: Vec<Vec2> = self.ground.iter().map(|o| r.p + rot * o).collect();
-                    points_all_in_disc(&points, v, c, nest_r)
+                    let span = if r.omega != 0.0 {
+                        let horizon = turn_end(r) - r.t_ref;
+                        let g = &self.ground;
+                        turning_all_in_disc_span(r.p, g, r.heading, r.omega, c, nest_r, horizon)
+                    } else {
+                        let rot = nalgebra::Rotation2::new(r.heading);
+                        let points: Vec<Vec2> = self.ground.iter().map(|o| r.p + rot * o).collect();
+                        all_in_disc_span(&points, v, c, nest_r)
+                    };
+                    span.and_then(|s| cues.when(r.t_ref, s))
                 };
-                if let Some(dt) = arrival {
-                    best.offer((r.t_ref + dt).max(now), Event::NestEntered, 0);
+                if let Some(t) = arrival {
+                    best.offer(t, Event::NestEntered, 0);
                 }
             }
             State::Deposit => best.offer(
@@ -315,6 +341,15 @@ impl Sim<'_> {
             self.predict_decision(i);
         } else {
             self.schedule_best(i, None);
+        }
+    }
+
+    /// How this robot's controller turns cue spans into action times now.
+    pub(crate) fn cues(&self) -> Cues {
+        Cues {
+            period: self.cfg.control_period,
+            sampled: self.cfg.sampled_control,
+            now: self.now.t,
         }
     }
 

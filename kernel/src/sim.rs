@@ -718,6 +718,33 @@ impl<'a> Sim<'a> {
     }
 }
 
+/// The first control tick at or after `t` (ticks at `k period`, computed
+/// as `Config::tick_time` does, so equal times compare equal).
+pub fn tick_at_or_after(t: f64, period: f64) -> f64 {
+    // Beyond 2^52 ticks (or infinite) every representable time is a tick.
+    if !(t / period < 4.5e15) {
+        return t;
+    }
+    let mut k = (t / period).ceil().max(0.0);
+    while k > 0.0 && (k - 1.0) * period >= t {
+        k -= 1.0;
+    }
+    while k * period < t {
+        k += 1.0;
+    }
+    k * period
+}
+
+/// The first control tick after `t`.
+pub fn tick_after(t: f64, period: f64) -> f64 {
+    let k = tick_at_or_after(t, period);
+    if k > t {
+        k
+    } else {
+        k + period
+    }
+}
+
 /// Runs one mission: a pure function of `(cfg, policy, seed)`.
 pub fn run(
     cfg: &Config,
