@@ -121,6 +121,10 @@ pub struct Config {
     /// off its heading; within it, it steers straight at the goal (docs/model.md
     /// section 4: the stand-in for the reference's proportional steering).
     pub goal_rotate_deg: f64,
+    /// Time constant of the reference's proportional steering toward a goal
+    /// within `goal_rotate_deg` (turn rate bearing / tau, at most the in-place
+    /// rate), applied once per control period; 0: straight at the goal at once.
+    pub steer_tau: f64,
     /// The ground sensors that tell the nest's floor, as offsets (m) in the
     /// body frame (x along the heading). A robot has arrived when all of them
     /// are on the nest (foot-bot: the four motor ground sensors at
@@ -212,6 +216,7 @@ impl Default for Config {
             ir_heading_grid_deg: 2.5,
             wheel_axis: 0.14,
             goal_rotate_deg: 45.0,
+            steer_tau: 0.5,
             ground_sensors: vec![
                 [0.063, 0.0116],
                 [-0.063, 0.0116],

@@ -40,6 +40,11 @@ use crate::world::{AfterTurn, Maneuver, State};
 use rand::Rng;
 use std::f64::consts::FRAC_PI_4;
 
+/// Bearing below which a steering robot is taken to face its goal and
+/// drives straight at it (0.01 rad, 0.6 degrees: the last steering step's
+/// chord would turn it by less than this).
+const STEER_DONE: f64 = 0.01;
+
 /// What a robot's motion is: a translation, a rotation in place, or neither.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct Motion {
@@ -145,8 +150,12 @@ impl Sim<'_> {
                 }
             }
             Event::SideStepEnd => {
-                // The side-step's leg is over, or a slide: the controller
-                // heads for its goal again (Search walks on).
+                // The side-step's leg is over, a slide, or a steering period:
+                // the controller heads for its goal again (Search walks on).
+                if let Maneuver::Steer { dash, .. } = self.world.robots[i].maneuver {
+                    self.steer_on(i, dash);
+                    return;
+                }
                 self.world.robots[i].maneuver = Maneuver::Cruise;
                 if ir && !self.world.robots[i].state.is_goal_directed() {
                     self.walk_on(i);
@@ -290,7 +299,7 @@ impl Sim<'_> {
         let t = self.now.t;
         let (p, h) = {
             let r = &self.world.robots[i];
-            (r.pos(t), r.heading_at(t))
+            (r.pos(t), r.body_heading(t))
         };
         let mut hits = self.read_ring(i);
         if !hits.iter().any(|x| self.ring.is_front(x.sensor)) {
@@ -374,7 +383,7 @@ impl Sim<'_> {
     fn read_ring(&self, i: usize) -> Vec<crate::ir_ring::Hit> {
         let t = self.now.t;
         let r = &self.world.robots[i];
-        let (p, h) = (r.pos(t), r.heading_at(t));
+        let (p, h) = (r.pos(t), r.body_heading(t));
         let reach2 = self.ring.reach() * self.ring.reach();
         let mut others: Vec<(usize, Vec2)> = self
             .grid
@@ -409,7 +418,7 @@ impl Sim<'_> {
         if need <= 0.0 {
             return true;
         }
-        let h = r.heading_at(t);
+        let h = r.body_heading(t);
         let bearing = wrap(d.y.atan2(d.x) - h);
         if bearing.abs() > FRAC_PI_4 {
             return false;
@@ -420,15 +429,9 @@ impl Sim<'_> {
         })
     }
 
-    /// Straight at the item, obstacles ignored until the grab.
+    /// At the item, obstacles ignored until the grab.
     fn dash(&mut self, i: usize) {
-        let bearing = wrap(self.goal_heading(i) - self.world.robots[i].heading_at(self.now.t));
-        if bearing.abs() > self.goal_rotate && self.turn_rate.is_finite() {
-            let target = self.goal_heading(i) - bearing.signum() * self.goal_rotate;
-            self.turn(i, target, AfterTurn::Dash);
-        } else {
-            self.aim(i, Maneuver::Dash);
-        }
+        self.head_for_goal(i, true, true);
     }
 
     /// A robot whose body meets another's (or a wall) at `toward` (from its
@@ -486,6 +489,17 @@ impl Sim<'_> {
         }
     }
 
+    /// The next control period of steering toward the goal (the end of a
+    /// steering chord): a reachable item is dashed for, else the front cone
+    /// is watched by the predictions and the robot steers on.
+    fn steer_on(&mut self, i: usize, dash: bool) {
+        if dash || self.world.robots[i].state == State::Capture && self.target_reachable(i) {
+            self.head_for_goal(i, true, true);
+        } else {
+            self.head_for_goal(i, false, true);
+        }
+    }
+
     /// Heads for the goal after a change of task or a side-step (the
     /// reference's goal seeking): straight for a reachable item; a
     /// manoeuvre if the front cone is lit; otherwise steer at the goal.
@@ -532,7 +546,7 @@ impl Sim<'_> {
             let cause = self.front_cause(i);
             self.manoeuvre(i, cause);
         } else {
-            let h = wrap(self.world.robots[i].heading_at(self.now.t));
+            let h = wrap(self.world.robots[i].body_heading(self.now.t));
             self.drive(i, h, Maneuver::Cruise);
         }
     }
@@ -569,15 +583,58 @@ impl Sim<'_> {
 
     /// Turns toward the goal while it is more than `goal_rotate_deg` off
     /// the heading (an in-place turn that senses, in the IR robot), then
-    /// goes straight at it.
+    /// steers at it.
     fn steer(&mut self, i: usize) {
-        let h = self.world.robots[i].heading_at(self.now.t);
+        self.head_for_goal(i, false, true);
+    }
+
+    /// The reference's `SteerTowards`: an in-place turn while the goal is
+    /// more than `goal_rotate_deg` off the body's heading; within it, the
+    /// proportional steer (turn rate bearing / `steer_tau`, at most the
+    /// in-place rate) for one control period, the wheels' arc replaced by
+    /// its chord; once the bearing is below `STEER_DONE`, straight at the
+    /// goal. `dash`: a capturing robot going for a reachable item, blind.
+    /// `may_turn`: false right after the turn toward the goal (rounding may
+    /// leave the bearing a hair beyond `goal_rotate_deg`).
+    fn head_for_goal(&mut self, i: usize, dash: bool, may_turn: bool) {
+        let t = self.now.t;
+        let h = self.world.robots[i].body_heading(t);
         let goal = self.goal_heading(i);
         let bearing = wrap(goal - h);
-        if bearing.abs() > self.goal_rotate && self.turn_rate.is_finite() {
-            self.turn(i, goal - bearing.signum() * self.goal_rotate, AfterTurn::Goal);
+        let straight = if dash { Maneuver::Dash } else { Maneuver::Cruise };
+        if may_turn && bearing.abs() > self.goal_rotate && self.turn_rate.is_finite() {
+            let then = if dash { AfterTurn::Dash } else { AfterTurn::Goal };
+            self.turn(i, goal - bearing.signum() * self.goal_rotate, then);
+        } else if self.cfg.steer_tau > 0.0 && bearing.abs() > STEER_DONE && self.turn_rate.is_finite()
+        {
+            let until = crate::sim::tick_after(t, self.cfg.control_period);
+            let dt = until - t;
+            let rate = (bearing / self.cfg.steer_tau).clamp(-self.turn_rate, self.turn_rate);
+            // The arc of one period: turn rate * dt; its chord points half-way
+            // and is shorter by sinc(half the angle).
+            let half = 0.5 * rate * dt;
+            let sinc = if half == 0.0 { 1.0 } else { half.sin() / half };
+            let dir = wrap(h + half);
+            let state = self.world.robots[i].state;
+            let m = Motion {
+                v: heading::unit(dir) * (self.world.speed * sinc),
+                heading: dir,
+                omega: 0.0,
+            };
+            let from = wrap(h);
+            self.set_motion(
+                i,
+                m,
+                state,
+                Maneuver::Steer {
+                    until,
+                    from,
+                    rate,
+                    dash,
+                },
+            );
         } else {
-            self.aim(i, Maneuver::Cruise);
+            self.aim(i, straight);
         }
     }
 
@@ -615,12 +672,10 @@ impl Sim<'_> {
         let mut rate = self.turn_rate;
         if self.cfg.sampled_control {
             // The reference shortens its last step to land on the heading
-            // at a tick: the turn ends at the first tick it can reach.
+            // at a tick: the turn takes whole control steps.
             let period = self.cfg.control_period;
-            until = crate::sim::tick_at_or_after(until, period);
-            if until <= t {
-                until = crate::sim::tick_after(t, period);
-            }
+            let steps = (delta.abs() / (self.turn_rate * period) - 1e-9).ceil().max(1.0);
+            until = (crate::sim::tick_index(t, period) + steps) * period;
             rate = delta.abs() / (until - t);
         }
         let m = Motion {
@@ -647,7 +702,7 @@ impl Sim<'_> {
         match then {
             AfterTurn::Walk => self.drive(i, h, Maneuver::Cruise),
             AfterTurn::SideStep => {
-                let until = self.now.t + self.cfg.side_step_time;
+                let until = self.timer_end(self.cfg.side_step_time);
                 self.drive(i, h, Maneuver::SideStep { until });
             }
             AfterTurn::Goal => {
@@ -655,10 +710,10 @@ impl Sim<'_> {
                     let cause = self.front_cause(i);
                     self.manoeuvre(i, cause);
                 } else {
-                    self.aim(i, Maneuver::Cruise);
+                    self.head_for_goal(i, false, false);
                 }
             }
-            AfterTurn::Dash => self.aim(i, Maneuver::Dash),
+            AfterTurn::Dash => self.head_for_goal(i, true, false),
         }
     }
 
@@ -684,9 +739,19 @@ impl Sim<'_> {
         self.set_motion(i, m, state, maneuver);
     }
 
+    /// When a timer of `duration` started now ends: whole control steps
+    /// later under a sampled controller.
+    pub(crate) fn timer_end(&self, duration: f64) -> f64 {
+        if self.cfg.sampled_control {
+            crate::sim::ticks_later(self.now.t, duration, self.cfg.control_period)
+        } else {
+            self.now.t + duration
+        }
+    }
+
     /// Deadlock: stand still and try again after `deadlock_retry`.
     fn stall(&mut self, i: usize) {
-        let until = self.now.t + self.cfg.deadlock_retry;
+        let until = self.timer_end(self.cfg.deadlock_retry);
         let state = self.world.robots[i].state;
         self.stand(i, state, Maneuver::Stalled { until });
     }

@@ -66,17 +66,32 @@ pub(crate) struct Cues {
 
 impl Cues {
     /// The action time for a cue holding on `span`, measured from `t0`.
+    /// Exact: the span's start, if any of it is still to come (a cue that
+    /// only grazes, for an instant, is not acted on). Sampled: the first
+    /// tick in it.
     pub fn when(&self, t0: f64, span: Span) -> Option<f64> {
         let start = (t0 + span.start).max(self.now);
         let end = t0 + span.end;
-        if start > end {
-            return None;
-        }
         if !self.sampled {
-            return Some(start);
+            return (start < end).then_some(start);
         }
         let t = crate::sim::tick_at_or_after(start, self.period);
         (t <= end).then_some(t)
+    }
+
+    /// When the controller finds that a cue holding until `end` (from
+    /// `t0`) is over: at `end` (exact) or the first tick after it.
+    pub fn after(&self, t0: f64, end: f64) -> Option<f64> {
+        let end = t0 + end;
+        if !end.is_finite() {
+            return None;
+        }
+        let t = if self.sampled {
+            crate::sim::tick_after(end, self.period)
+        } else {
+            end
+        };
+        Some(t.max(self.now))
     }
 }
 
@@ -253,12 +268,19 @@ impl Sim<'_> {
             Maneuver::SideStep { until } => best.offer(until.max(now), Event::SideStepEnd, 0),
             Maneuver::Stalled { until } => best.offer(until.max(now), Event::Retry, 0),
             Maneuver::Turn { until, .. } => best.offer(until.max(now), Event::TurnEnd, 0),
-            Maneuver::Slide { until } => best.offer(until.max(now), Event::SideStepEnd, 0),
+            Maneuver::Slide { until } | Maneuver::Steer { until, .. } => {
+                best.offer(until.max(now), Event::SideStepEnd, 0)
+            }
             Maneuver::Cruise | Maneuver::Dash => {}
         }
         let gives_up = self.cfg.capture_gives_up;
         if r.state == State::Search || r.state == State::Capture && gives_up {
-            best.offer((r.trip_start + self.t2).max(now), Event::SearchTimeout, 0);
+            let t2 = if self.cfg.sampled_control {
+                crate::sim::ticks_later(r.trip_start, self.t2, self.cfg.control_period)
+            } else {
+                r.trip_start + self.t2
+            };
+            best.offer(t2.max(now), Event::SearchTimeout, 0);
         }
         let ir = self.cfg.sensing == SensingModel::Ir;
         let cues = self.cues();
@@ -301,7 +323,7 @@ impl Sim<'_> {
                     // Out of range once the camera's span ends (a robot that
                     // does not move keeps what it saw).
                     let left = disc_span(r.pos(t0), v, f.p, self.camera).map_or(0.0, |s| s.end);
-                    let gone = Span::new(left, f64::INFINITY).and_then(|s| cues.when(t0, s));
+                    let gone = cues.after(t0, left);
                     if let (true, Some(t)) = (gives_up, gone) {
                         best.offer(t, Event::FoodOutOfRange { slot, item }, slot as u64);
                     }
@@ -330,7 +352,12 @@ impl Sim<'_> {
                 }
             }
             State::Deposit => best.offer(
-                (r.since + self.cfg.deposit_time).max(now),
+                if self.cfg.sampled_control {
+                    let period = self.cfg.control_period;
+                    crate::sim::ticks_later(r.since, self.cfg.deposit_time, period).max(now)
+                } else {
+                    (r.since + self.cfg.deposit_time).max(now)
+                },
                 Event::DepositDone,
                 0,
             ),

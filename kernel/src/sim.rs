@@ -718,31 +718,46 @@ impl<'a> Sim<'a> {
     }
 }
 
-/// The first control tick at or after `t` (ticks at `k period`, computed
-/// as `Config::tick_time` does, so equal times compare equal).
-pub fn tick_at_or_after(t: f64, period: f64) -> f64 {
-    // Beyond 2^52 ticks (or infinite) every representable time is a tick.
-    if !(t / period < 4.5e15) {
-        return t;
+/// How close (in periods) a time must be to a tick to count as that tick:
+/// times built by adding durations to a tick drift from `k period` by
+/// rounding, never by this much.
+const TICK_SLACK: f64 = 1e-6;
+
+/// Index of the first control tick at or after `t` (ticks at `k period`,
+/// as `Config::tick_time` computes them; a time within `TICK_SLACK` of a
+/// tick is that tick).
+pub fn tick_index(t: f64, period: f64) -> f64 {
+    let x = t / period;
+    if !(x < 4.5e15) {
+        // Beyond 2^52 ticks (or infinite): no tick structure left.
+        return x;
     }
-    let mut k = (t / period).ceil().max(0.0);
-    while k > 0.0 && (k - 1.0) * period >= t {
-        k -= 1.0;
+    let k = x.round();
+    if (x - k).abs() <= TICK_SLACK {
+        k.max(0.0)
+    } else {
+        x.ceil().max(0.0)
     }
-    while k * period < t {
-        k += 1.0;
-    }
-    k * period
 }
 
-/// The first control tick after `t`.
+/// The first control tick at or after `t`.
+pub fn tick_at_or_after(t: f64, period: f64) -> f64 {
+    tick_index(t, period) * period
+}
+
+/// The first control tick after `t` (`t` itself if it is one).
 pub fn tick_after(t: f64, period: f64) -> f64 {
-    let k = tick_at_or_after(t, period);
-    if k > t {
-        k
-    } else {
-        k + period
-    }
+    let k = tick_index(t, period);
+    let own = ((t / period) - k).abs() <= TICK_SLACK;
+    (if own { k + 1.0 } else { k }) * period
+}
+
+/// The tick `duration` (rounded to whole periods, at least one) after the
+/// tick at or after `t`: when a timer started at `t` ends under a sampled
+/// controller, which counts its waits in control steps.
+pub fn ticks_later(t: f64, duration: f64, period: f64) -> f64 {
+    let n = (duration / period).round().max(1.0);
+    (tick_index(t, period) + n) * period
 }
 
 /// Runs one mission: a pure function of `(cfg, policy, seed)`.

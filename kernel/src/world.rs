@@ -151,6 +151,18 @@ pub enum Maneuver {
     /// Capture: driving at an item it can touch before any obstacle it sees
     /// (the reference's "target reachable"); obstacles are ignored.
     Dash,
+    /// Goal-directed: one control period of the reference's proportional
+    /// steering (turn rate `rate` = clamp(bearing / steer_tau), the wheels'
+    /// arc over the period replaced by its chord). The body turns from
+    /// `from` at `rate` while the robot moves straight along the chord
+    /// (`Robot::heading` is the chord's direction); at `until` (a tick) the
+    /// controller steers again. `dash`: going for a reachable item, blind.
+    Steer {
+        until: f64,
+        from: f64,
+        rate: f64,
+        dash: bool,
+    },
     /// Capture: a dash met a body on its flank; the robot slides along it
     /// (the part of its velocity tangent to the body) until `until`, then
     /// goes for the item again. The physics engine's push, not a manoeuvre.
@@ -192,6 +204,7 @@ impl Maneuver {
     pub fn sensing(&self) -> Sensing {
         match self {
             Maneuver::Cruise | Maneuver::SideStep { .. } => Sensing::Rays,
+            Maneuver::Steer { dash: false, .. } => Sensing::Rays,
             Maneuver::Turn {
                 then: AfterTurn::Goal,
                 ..
@@ -255,10 +268,22 @@ impl Robot {
         self.p + self.v * (t - self.t_ref)
     }
 
-    /// Heading at time `t` (unwrapped).
+    /// Heading of the trajectory at time `t` (unwrapped): the direction of
+    /// motion, or of a rotation in place.
     #[inline]
     pub fn heading_at(&self, t: f64) -> f64 {
         self.heading + self.omega * (t - self.t_ref)
+    }
+
+    /// Where the body (and its sensors) faces at `t`: the trajectory's
+    /// heading, except while steering, when the body turns along the arc
+    /// whose chord the robot drives.
+    #[inline]
+    pub fn body_heading(&self, t: f64) -> f64 {
+        match self.maneuver {
+            Maneuver::Steer { from, rate, .. } => from + rate * (t - self.t_ref),
+            _ => self.heading_at(t),
+        }
     }
 
     /// The trace segment in progress, closed at `t1`.
