@@ -146,6 +146,13 @@ impl Sim<'_> {
             }
             Event::TurnEnd => {
                 if let Maneuver::Turn { target, then, .. } = self.world.robots[i].maneuver {
+                    if then != AfterTurn::Goal {
+                        self.world.robots[i].turn_ended = t;
+                    }
+                    if then == AfterTurn::SideStep && std::env::var("DBG").is_ok() {
+                        let front: Vec<(usize, f64)> = self.read_ring(i).iter().filter(|x| self.ring.is_front(x.sensor)).map(|x| (x.sensor, x.distance)).collect();
+                        eprintln!("SIDETURN {} {:?}", front.len(), front);
+                    }
                     self.after_turn(i, then, wrap(target));
                 }
             }
@@ -161,6 +168,11 @@ impl Sim<'_> {
                     self.walk_on(i);
                 } else {
                     self.seek_goal(i);
+                }
+            }
+            Event::Poll => {
+                if self.target_reachable(i) {
+                    self.dash(i);
                 }
             }
             Event::Retry => {
@@ -339,29 +351,33 @@ impl Sim<'_> {
                 .filter_map(|x| x.robot.map(|j| (x.distance, j)))
                 .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
             if let Some((_, j)) = ahead {
+                if std::env::var("DBG").is_ok() { let k = if self.world.robots[i].turn_ended == t {1} else {2}; let d = (p - self.world.nest_c).norm(); let place = if d < self.world.nest_r {"nest"} else if d < self.world.nest_r + 0.25 {"rim"} else {"out"}; eprintln!("ONSET {} {} {} {:?}", k, hits.len(), place, self.world.robots[i].state);
+                    if k == 1 && hits.len() == 1 { let x = hits[0]; let cd = x.robot.map(|j| (self.world.robots[j].pos(t) - p).norm()); eprintln!("SINGLE sensor_angle {:.1} dist {:.4} centre {:?} state {:?}", self.ring.angles[x.sensor].to_degrees(), x.distance, cd, self.world.robots[i].state); } }
                 self.count_avoidance(i, j);
             }
         }
         let lit: Vec<f64> = hits.iter().map(|x| h + self.ring.angles[x.sensor]).collect();
         let boxed_in = self.boxed_in(i);
         let goal_directed = self.world.robots[i].state.is_goal_directed();
-        let step = self.cfg.ir_heading_grid_deg.to_radians();
         let choice = if boxed_in {
             None
-        } else if step > 0.0 {
-            // The reference's grid: the free heading nearest the goal, or a
-            // uniformly chosen free one jittered within its grid cell.
-            let free = heading::free_on_grid(wrap(h), &lit, self.free_margin, step);
+        } else if let Some(grid) = &self.heading_grid {
+            // The reference's grid, relative to the heading: the free heading
+            // nearest the goal, or a uniformly chosen free one jittered
+            // within its grid cell.
+            let sensors: Vec<usize> = hits.iter().map(|x| x.sensor).collect();
+            let free = grid.free(&sensors);
             if goal_directed {
-                heading::nearest_on_grid(&free, self.goal_heading(i))
-                    .map(|h| (h, AfterTurn::SideStep))
+                let goal = wrap(self.goal_heading(i) - h);
+                heading::ReferenceGrid::nearest(&free, goal).map(|r| (h + r, AfterTurn::SideStep))
             } else if free.is_empty() {
                 None
             } else {
+                let half = grid.half_step();
                 let rng = &mut self.world.robots[i].heading_rng;
                 let k = ((rng.random::<f64>() * free.len() as f64) as usize).min(free.len() - 1);
-                let jitter = (rng.random::<f64>() - 0.5) * step;
-                Some((wrap(free[k] + jitter), AfterTurn::Walk))
+                let jitter = (2.0 * rng.random::<f64>() - 1.0) * half;
+                Some((wrap(h + free[k] + jitter), AfterTurn::Walk))
             }
         } else {
             let free = FreeSet::new(&lit, self.free_margin);
@@ -766,6 +782,9 @@ impl Sim<'_> {
         r.avoidances += 1;
         r.unreported += 1;
         let dist = (r.pos(t) - self.world.nest_c).norm();
+        if r.turn_ended == t {
+            self.diag.avoid_after_turn += 1;
+        }
         let state = r.state;
         let standing = !self.world.robots[other].state.is_mobile();
         self.diag.count_avoidance(state, dist, self.world.nest_r, standing);

@@ -49,6 +49,10 @@ pub enum Event {
     TurnEnd,
     /// A side-step after an avoidance is over.
     SideStepEnd,
+    /// A sampled controller's check at a tick of a condition no span
+    /// describes (a capturing robot side-stepping: can it touch its item
+    /// before anything it sees?).
+    Poll,
     /// A deadlocked robot tries to move again.
     Retry,
     /// T2 elapsed since the trip started.
@@ -82,18 +86,21 @@ impl Event {
             Event::NestEntered => 9,
             Event::TurnEnd => 10,
             Event::SideStepEnd => 11,
-            Event::Retry => 12,
-            Event::SearchTimeout => 13,
-            Event::DepositDone => 14,
-            Event::Decision { .. } => 15,
-            Event::Window { .. } => 16,
-            Event::FoodLevel => 17,
-            Event::MissionEnd => 18,
+            Event::Poll => 12,
+            Event::Retry => 13,
+            Event::SearchTimeout => 14,
+            Event::DepositDone => 15,
+            Event::Decision { .. } => 16,
+            Event::Window { .. } => 17,
+            Event::FoodLevel => 18,
+            Event::MissionEnd => 19,
         }
     }
 
     /// Rank of [`Event::Decision`], the instant within a tick at which decisions are drawn.
-    pub const DECISION_RANK: u8 = 15;
+    pub const DECISION_RANK: u8 = 16;
+    /// Rank of [`Event::Poll`].
+    pub const POLL_RANK: u8 = 12;
 }
 
 /// Position of an event in the total order.

@@ -242,29 +242,96 @@ impl FreeSet {
     }
 }
 
-/// The reference's free headings on a grid: from heading `h`, the
-/// relative headings `k step` (k from -pi/step up to, not including, +pi/step,
-/// in that order) at least `margin` from every lit direction in `lit`
-/// (absolute). Returned as absolute headings, in grid order.
-pub fn free_on_grid(h: f64, lit: &[f64], margin: f64, step: f64) -> Vec<f64> {
-    let k_max = (PI / step).round() as i64;
-    (-k_max..k_max)
-        .map(|k| k as f64 * step)
-        .filter(|&rel| lit.iter().all(|&a| wrap(a - h - rel).abs() >= margin))
-        .map(|rel| wrap(h + rel))
-        .collect()
+/// The reference controller's free headings on its grid, bit for bit.
+///
+/// The reference picks a new heading among relative headings `k pi / K`
+/// (`k` from -K to K - 1; K = 72 for its 2.5 degree grid), keeping those
+/// at least `margin` from every lit sensor. Sensor and grid headings come
+/// from different sums of floating-point multiples of pi, so a pair that
+/// is exactly `margin` apart in real numbers is decided by rounding: with
+/// the reference's constants 18 of the 48 such pairs count as too close.
+/// That knife edge moves the avoidance count by a tenth (docs/model.md
+/// section 4), so the test is evaluated here with the reference's own
+/// expressions (its `CCI_FootBotProximitySensor` angles, `WrapPi` and
+/// `ToRadians`), tabulated once per (sensor, grid heading).
+#[derive(Clone, Debug)]
+pub struct ReferenceGrid {
+    /// K: grid headings per half turn.
+    k: i64,
+    /// For each sensor, which grid headings (index `k + K`) it forbids.
+    forbidden: Vec<Vec<bool>>,
 }
 
-/// The grid heading nearest `goal`: the first in grid order on a tie.
-pub fn nearest_on_grid(free: &[f64], goal: f64) -> Option<f64> {
-    let mut best: Option<(f64, f64)> = None;
-    for &g in free {
-        let d = wrap(g - goal).abs();
-        if best.is_none_or(|(bd, _)| d < bd - 1e-12) {
-            best = Some((d, g));
-        }
+/// The reference's `WrapPi`: subtract or add 2 pi until in [-pi, pi].
+fn reference_wrap_pi(mut f: f64) -> f64 {
+    let two_pi = 2.0 * PI;
+    while f > PI {
+        f -= two_pi;
     }
-    best.map(|(_, g)| g)
+    while f < -PI {
+        f += two_pi;
+    }
+    f
+}
+
+impl ReferenceGrid {
+    /// The grid for `sensors` sensors (the first half a spacing off the
+    /// heading), a step of `step_deg` and a free margin of `margin_deg`.
+    pub fn new(sensors: usize, step_deg: f64, margin_deg: f64) -> Self {
+        let k = (180.0 / step_deg).round() as i64;
+        // CCI_FootBotProximitySensor: SPACING = pi / 12 (24 sensors),
+        // START = SPACING / 2, angle i = START + i SPACING, normalised.
+        let spacing = PI / (sensors as f64 / 2.0);
+        let start = spacing * 0.5;
+        let span = PI - (-PI);
+        let margin = margin_deg * (PI / 180.0);
+        let forbidden = (0..sensors)
+            .map(|i| {
+                let mut a = start + i as f64 * spacing;
+                while a > PI {
+                    a -= span;
+                }
+                while a < -PI {
+                    a += span;
+                }
+                (-k..k)
+                    .map(|j| {
+                        let h = j as f64 * PI / k as f64;
+                        reference_wrap_pi(a - h).abs() < margin
+                    })
+                    .collect()
+            })
+            .collect();
+        ReferenceGrid { k, forbidden }
+    }
+
+    /// The relative headings (radians, in grid order) left free by the
+    /// lit sensors `lit` (sensor indices).
+    pub fn free(&self, lit: &[usize]) -> Vec<f64> {
+        (0..2 * self.k as usize)
+            .filter(|&j| lit.iter().all(|&i| !self.forbidden[i][j]))
+            .map(|j| (j as i64 - self.k) as f64 * PI / self.k as f64)
+            .collect()
+    }
+
+    /// The reference's side-step choice: the free relative heading nearest
+    /// the relative goal `goal`, the first in grid order on a tie.
+    pub fn nearest(free: &[f64], goal: f64) -> Option<f64> {
+        let mut best: Option<(f64, f64)> = None;
+        for &h in free {
+            let d = reference_wrap_pi(h - goal).abs();
+            if best.is_none_or(|(bd, _)| d < bd - 1e-12) {
+                best = Some((d, h));
+            }
+        }
+        best.map(|(_, h)| h)
+    }
+
+    /// Half a grid step: the reference jitters a random-walk heading by up
+    /// to this much either way.
+    pub fn half_step(&self) -> f64 {
+        0.5 * PI / self.k as f64
+    }
 }
 
 /// Unit vector of a heading.

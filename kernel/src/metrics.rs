@@ -41,6 +41,9 @@ pub struct Diagnostics {
     pub avoid_vs_standing: u64,
     /// Bodies that touched (sensing "ir": the rays did not see it first).
     pub body_contacts: u64,
+    /// Avoidances whose manoeuvre started the instant an in-place turn ended
+    /// (the front cone lit on arrival at the new heading).
+    pub avoid_after_turn: u64,
 }
 
 impl Diagnostics {

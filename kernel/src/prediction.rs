@@ -273,6 +273,14 @@ impl Sim<'_> {
             }
             Maneuver::Cruise | Maneuver::Dash => {}
         }
+        // A sampled controller checks, at every tick of a side-step in
+        // Capture, whether its item has become reachable (the reference
+        // does so before going on with the side-step).
+        if let (State::Capture, Maneuver::SideStep { .. }, true) =
+            (r.state, r.maneuver, self.cfg.sampled_control)
+        {
+            best.offer(self.next_poll(i), Event::Poll, 0);
+        }
         let gives_up = self.cfg.capture_gives_up;
         if r.state == State::Search || r.state == State::Capture && gives_up {
             let t2 = if self.cfg.sampled_control {
@@ -368,6 +376,23 @@ impl Sim<'_> {
             self.predict_decision(i);
         } else {
             self.schedule_best(i, None);
+        }
+    }
+
+    /// The first tick at which robot `i` has not yet polled (later than
+    /// the current event in the total order).
+    fn next_poll(&self, i: usize) -> f64 {
+        let period = self.cfg.control_period;
+        let k = crate::sim::tick_index(self.now.t, period);
+        let key = EventKey {
+            t: k * period,
+            rank: Event::POLL_RANK,
+            slot: i,
+        };
+        if key > self.now {
+            k * period
+        } else {
+            (k + 1.0) * period
         }
     }
 

@@ -191,6 +191,8 @@ pub(crate) struct Sim<'a> {
     pub ground: Vec<Vec2>,
     /// The IR ring's layout (sensing "ir").
     pub ring: crate::ir_ring::Ring,
+    /// The reference's grid of new headings (`ir_heading_grid_deg` > 0).
+    pub heading_grid: Option<crate::heading::ReferenceGrid>,
     /// Trips, time shares and avoidance places (`metrics::Diagnostics`).
     pub diag: Diagnostics,
 }
@@ -311,6 +313,13 @@ impl<'a> Sim<'a> {
             free_margin: cfg.ir_free_margin_deg.to_radians(),
             ground: cfg.ground_sensors.iter().map(|&o| Vec2::from(o)).collect(),
             ring: crate::ir_ring::Ring::new(cfg),
+            heading_grid: (cfg.ir_heading_grid_deg > 0.0).then(|| {
+                crate::heading::ReferenceGrid::new(
+                    cfg.ir_sensors as usize,
+                    cfg.ir_heading_grid_deg,
+                    cfg.ir_free_margin_deg,
+                )
+            }),
             diag: Diagnostics::default(),
             world,
         })

@@ -243,6 +243,8 @@ pub struct Robot {
     pub since: f64,
     /// When the robot last turned or stalled in reaction to an obstacle.
     pub last_turn: f64,
+    /// When the robot's last in-place turn ended.
+    pub turn_ended: f64,
     /// When the current trip (Wait -> Search) started; T2 counts from here.
     pub trip_start: f64,
     /// The item a capturing robot heads for: (food slot, item id).
@@ -351,6 +353,7 @@ impl World {
                     epoch: 0,
                     since: 0.0,
                     last_turn: f64::NEG_INFINITY,
+                    turn_ended: f64::NEG_INFINITY,
                     trip_start: 0.0,
                     target: None,
                     carrying: None,
