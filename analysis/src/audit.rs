@@ -7,13 +7,16 @@
 //! reports PASS or FAIL with what differs; `audit --bless` rewrites the
 //! pinned values. `audit --replay` re-runs the runs a report lists.
 
+use crate::error::CliError;
+use crate::output::write_output;
 use crate::replicate::RunRecord;
 use crate::report::Report;
-use kernel::trace::{JsonLines, Summary};
+use kernel::trace::{JsonLines, NoTrace, Summary};
 use kernel::{Config, PolicyKind, RunOptions};
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
+use std::time::Instant;
 
 /// Loads a config file with `key=value` overrides (the CLI's loader).
 pub type ConfigLoader = dyn Fn(&Path, &[String]) -> Result<Config, String>;
@@ -182,4 +185,116 @@ pub fn report_configs(
         out.push((info.label.clone(), cfg));
     }
     Ok(out)
+}
+
+/// The CLI's config loader, as [`ConfigLoader`] wants it.
+fn config_loader(path: &Path, sets: &[String]) -> Result<Config, String> {
+    crate::config_file::load_config_with(path, sets).map_err(|e| e.to_string())
+}
+
+/// The `audit` command: every golden record re-run, PASS or FAIL per case
+/// (or, with `bless`, the records rewritten from today's runs).
+pub fn command(records: &[PathBuf], bless: bool) -> Result<(), CliError> {
+    let files = record_files(records, Path::new("fixtures/audit")).map_err(CliError::Input)?;
+    let start = Instant::now();
+    let mut failed = 0;
+    for file in &files {
+        let (golden, cfg, policy) = match load(file, &config_loader) {
+            Ok(x) => x,
+            Err(e) => {
+                println!("FAIL {e}");
+                failed += 1;
+                continue;
+            }
+        };
+        let now = run_case(&cfg, policy, golden.seed)
+            .map_err(|e| CliError::Failed(format!("case {}: {e}", golden.case)))?;
+        if bless {
+            let blessed = Golden {
+                config_hash: now.config_hash,
+                trace_body_sha256: now.trace_body_sha256,
+                trace_lines: now.trace_lines,
+                summary: now.summary,
+                ..golden
+            };
+            let mut text = serde_json::to_string_pretty(&blessed).expect("serialises");
+            text.push('\n');
+            write_output(file, text.as_bytes())?;
+            println!("BLESSED {}", blessed.case);
+            continue;
+        }
+        let diffs = differences(&golden, &now);
+        if diffs.is_empty() {
+            println!("PASS {}", golden.case);
+        } else {
+            failed += 1;
+            println!("FAIL {}: {}", golden.case, diffs.join("; "));
+        }
+    }
+    eprintln!(
+        "{} cases, {failed} failed, {:.2} s",
+        files.len(),
+        start.elapsed().as_secs_f64()
+    );
+    if failed > 0 {
+        return Err(CliError::Failed(format!(
+            "{failed} of {} audit cases failed",
+            files.len()
+        )));
+    }
+    Ok(())
+}
+
+/// `audit --replay`: the runs a report lists re-run, each measure compared.
+pub fn replay(report: &Path, configs: &[PathBuf], count: Option<usize>) -> Result<(), CliError> {
+    let text = std::fs::read_to_string(report)
+        .map_err(|e| CliError::Input(format!("--replay {}: {e}", report.display())))?;
+    let report: Report = serde_json::from_str(&text).map_err(|e| {
+        CliError::Input(format!("--replay {}: not a report: {e}", report.display()))
+    })?;
+    let cfgs = report_configs(&report, configs, &config_loader).map_err(CliError::Input)?;
+    let runs = sample(&report.per_run, count);
+    let results: Vec<Result<Vec<String>, String>> = {
+        use rayon::prelude::*;
+        runs.par_iter()
+            .map(|r| {
+                let cfg = &cfgs
+                    .iter()
+                    .find(|(l, _)| *l == r.config)
+                    .ok_or_else(|| format!("run of unknown config {}", r.config))?
+                    .1;
+                let policy: PolicyKind = r.policy.parse()?;
+                let res =
+                    kernel::run_policy(cfg, policy, r.seed, &mut NoTrace, RunOptions::default())
+                        .map_err(|e| e.to_string())?;
+                Ok(summary_differences(&r.summary, &res.summary))
+            })
+            .collect()
+    };
+    let mut failed = 0;
+    for (r, res) in runs.iter().zip(results) {
+        let diffs = res.map_err(CliError::Failed)?;
+        if !diffs.is_empty() {
+            failed += 1;
+            println!(
+                "FAIL {} {} run {} (seed {}): {}",
+                r.config,
+                r.policy,
+                r.run,
+                r.seed,
+                diffs.join("; ")
+            );
+        }
+    }
+    println!(
+        "{} runs replayed, {} identical, {failed} differ",
+        runs.len(),
+        runs.len() - failed
+    );
+    if failed > 0 {
+        return Err(CliError::Failed(format!(
+            "{failed} replayed runs differ from the report"
+        )));
+    }
+    Ok(())
 }

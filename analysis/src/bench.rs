@@ -8,12 +8,30 @@
 //! `bench-point` subcommand) so that its peak resident memory (`VmHWM` of
 //! /proc/self/status) belongs to that point alone.
 
-use crate::cli::CliError;
+use crate::error::CliError;
+use crate::output::write_output;
 use crate::replicate::{Plan, Scenario, Seeding};
 use kernel::trace::NoTrace;
 use kernel::{Config, Integrator, PolicyKind, RunOptions};
 use serde::{Deserialize, Serialize};
+use std::path::Path;
 use std::time::Instant;
+
+/// The `bench` command: the table on stdout, the report as JSON.
+pub fn command(
+    json: Option<&Path>,
+    max_n: usize,
+    paper_runs: u64,
+    stepped_runs: u64,
+) -> Result<(), CliError> {
+    let report = run(max_n, paper_runs, stepped_runs)?;
+    print!("{}", table(&report));
+    if let Some(path) = json {
+        let text = serde_json::to_string_pretty(&report).expect("serialises") + "\n";
+        write_output(path, text.as_bytes())?;
+    }
+    Ok(())
+}
 
 /// Robot counts of the scaling series (the paper's 15 times 10^0..10^4).
 pub const SCALING_N: [usize; 5] = [15, 150, 1_500, 15_000, 150_000];

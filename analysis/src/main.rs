@@ -5,15 +5,22 @@
 
 mod audit;
 mod bench;
+mod check;
 mod cli;
+mod config_file;
+mod error;
 mod journal;
 mod meanfield;
+mod merge;
 mod output;
 mod paper;
 mod plot;
 mod replicate;
 mod report;
+mod run;
 mod stats;
+mod study;
+mod trace;
 
 use std::process::ExitCode;
 

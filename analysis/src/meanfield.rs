@@ -5,7 +5,10 @@
 //! and prints the errors of both against the ensemble, with the issue's
 //! thresholds beside them; `--json` writes the curves (docs/output.md).
 
-use crate::cli::CliError;
+use crate::cli::MeanfieldArgs;
+use crate::config_file::load_config;
+use crate::error::CliError;
+use crate::output::write_output;
 use kernel::{Config, PolicyKind};
 use model::validation::{compare_solution, Comparison};
 use model::{Options, Solution};
@@ -133,4 +136,48 @@ pub fn table(label: &str, c: &Comparison, solve_ms: f64) -> String {
         r.iterations
     );
     out
+}
+
+/// The `meanfield` command: the table on stdout, the curves as JSON.
+pub fn command(args: &MeanfieldArgs) -> Result<(), CliError> {
+    let cfg = load_config(&args.config)?;
+    let opts = model::Options {
+        stride: args.stride,
+        depletion: !args.no_depletion,
+        congestion: !args.no_congestion,
+        food_spread: args.food_spread,
+    };
+    crate::study::set_threads(args.threads)?;
+    let (comparison, ms) = run(&cfg, args.policy, args.runs as usize, args.first_seed, opts)?;
+    let label = args
+        .config
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    print!("{}", table(&label, &comparison, ms));
+    if let Some(path) = &args.json {
+        let mut value = serde_json::to_value(&comparison).expect("serialises");
+        let extra = serde_json::json!({
+            "config": label,
+            "config_hash": cfg.hash(),
+            "solve_ms": ms,
+            "options": {
+                "stride": args.stride,
+                "depletion": opts.depletion,
+                "congestion": opts.congestion,
+                "food_spread": opts.food_spread,
+            },
+            "thresholds": {
+                "occupancy": OCCUPANCY_THRESHOLD,
+                "F": FOOD_THRESHOLD,
+            },
+            "manifest": crate::report::build_manifest(),
+        });
+        if let (Some(obj), serde_json::Value::Object(more)) = (value.as_object_mut(), extra) {
+            obj.extend(more);
+        }
+        let text = serde_json::to_string(&value).expect("serialises") + "\n";
+        write_output(path, text.as_bytes())?;
+    }
+    Ok(())
 }

@@ -1,6 +1,7 @@
 //! Writing output files atomically: into a temporary file beside the
 //! target, then renamed over it, so a crash never leaves half a file.
 
+use crate::error::CliError;
 use std::fs;
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};
@@ -26,4 +27,15 @@ fn temp_path(path: &Path) -> PathBuf {
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_else(|| "out".into());
     path.with_file_name(format!(".{name}.tmp-{}", std::process::id()))
+}
+
+/// Writes `bytes` to stdout (`path` is `-`) or atomically to `path`.
+pub fn write_output(path: &Path, bytes: &[u8]) -> Result<(), CliError> {
+    if path == Path::new("-") {
+        std::io::stdout()
+            .write_all(bytes)
+            .map_err(|e| CliError::Failed(format!("stdout: {e}")))
+    } else {
+        write_atomic(path, bytes).map_err(|e| CliError::Input(format!("{}: {e}", path.display())))
+    }
 }

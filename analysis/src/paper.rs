@@ -2,7 +2,11 @@
 //! claims (RTSM better than ARTM on V_f, E_e and m_v in both arenas),
 //! judged against a replication at p < 0.01.
 
+use crate::cli::StudyArgs;
+use crate::error::CliError;
+use crate::replicate::Scenario;
 use crate::report::Report;
+use kernel::Config;
 
 /// The fixtures, compiled in so `analysis paper` runs from any directory.
 pub const FIXTURES: [(&str, &str); 2] = [
@@ -97,4 +101,16 @@ pub fn table(report: &Report) -> String {
         ));
     }
     out
+}
+
+/// The `paper` command: the study over both built-in fixtures, reported
+/// with the paper's numbers beside ours.
+pub fn command(study: &StudyArgs) -> Result<(), CliError> {
+    let mut scenarios = Vec::new();
+    for (label, text) in FIXTURES {
+        let cfg = Config::from_json(text)
+            .map_err(|e| CliError::Failed(format!("built-in {label}: {e}")))?;
+        scenarios.push(Scenario::new(label.to_string(), cfg, Vec::new()));
+    }
+    crate::study::report_study(scenarios, study, true)
 }

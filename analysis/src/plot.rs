@@ -4,6 +4,9 @@
 //! Each figure is written as SVG and PNG. PNG text needs a TrueType font:
 //! the first of `ANALYSIS_FONT` and the usual DejaVu/Liberation paths.
 
+use crate::cli::StudyArgs;
+use crate::error::CliError;
+use crate::output::write_output;
 use crate::report::{CellSeries, Report};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -304,4 +307,81 @@ pub fn sweep_figures(
         )?);
     }
     Ok(written)
+}
+
+/// The `plot` command: runs the study with per-tick series and writes
+/// Figs. 5 to 8 (and, for one swept key, each measure against it) to `out`.
+pub fn command(
+    config: &[PathBuf],
+    sets: &[String],
+    out: &Path,
+    args: &StudyArgs,
+) -> Result<(), CliError> {
+    if !out.is_dir() {
+        return Err(CliError::Input(format!(
+            "--out {}: not a directory",
+            out.display()
+        )));
+    }
+    init_font().map_err(CliError::Failed)?;
+    let scenarios = crate::config_file::scenarios_from_files(config, sets)?;
+    let study = crate::study::run_study(scenarios, args, true)?;
+    let report = study.report.as_ref().expect("not sharded");
+    let first = &study.plan.scenarios[0].config;
+    let cells = crate::report::aggregate_series(&study.runs);
+    let mut written = series_figures(
+        &cells,
+        report,
+        first.control_period,
+        first.desired_food,
+        out,
+    )
+    .map_err(CliError::Failed)?;
+    // A sweep over one key: the measure-against-parameter curves.
+    let swept: Vec<(&str, Vec<&str>)> = sets
+        .iter()
+        .filter_map(|kv| kv.split_once('='))
+        .map(|(k, v)| (k, v.split(',').collect::<Vec<_>>()))
+        .filter(|(_, v)| v.len() > 1)
+        .collect();
+    if let [(key, values)] = swept.as_slice() {
+        let xs: Option<Vec<f64>> = values.iter().map(|v| v.parse().ok()).collect();
+        if let Some(xs) = xs {
+            let by_metric: Vec<(&str, Vec<SweepPoint>)> = ["V_f", "E_e", "m_v"]
+                .into_iter()
+                .map(|metric| {
+                    let scale = if metric == "E_e" { 100.0 } else { 1.0 };
+                    let points = report
+                        .results
+                        .iter()
+                        .filter_map(|r| {
+                            let k = values
+                                .iter()
+                                .position(|v| r.config.contains(&format!("{key}={v}")))?;
+                            let i = r.get(metric);
+                            Some(SweepPoint {
+                                x: xs[k],
+                                policy: r.policy.clone(),
+                                mean: i.mean * scale,
+                                lo: i.ci95[0] * scale,
+                                hi: i.ci95[1] * scale,
+                            })
+                        })
+                        .collect();
+                    (metric, points)
+                })
+                .collect();
+            written.extend(sweep_figures(key, &by_metric, out).map_err(CliError::Failed)?);
+        }
+    }
+    if let Some(p) = &args.json {
+        let mut text = serde_json::to_string_pretty(report).expect("serialises");
+        text.push('\n');
+        write_output(p, text.as_bytes())?;
+    }
+    for p in &written {
+        println!("{}", p.display());
+    }
+    eprintln!("{} runs in {:.2} s wall", study.runs.len(), study.wall);
+    Ok(())
 }

@@ -1,0 +1,99 @@
+//! Config files as the commands read them: the file, then `--set key=value`
+//! overrides (values as JSON, dotted keys reach into sections), then
+//! validation; and a sweep (`key=v1,v2,...`) expanded into the grid of
+//! scenarios over every config file.
+
+use crate::error::CliError;
+use crate::replicate::Scenario;
+use kernel::Config;
+use std::path::{Path, PathBuf};
+
+/// Reads and validates a config file.
+pub fn load_config(path: &Path) -> Result<Config, CliError> {
+    load_config_with(path, &[])
+}
+
+/// Reads a config file, applies `key=value` overrides (dotted keys reach
+/// into sections, values are JSON), then validates.
+pub fn load_config_with(path: &Path, sets: &[String]) -> Result<Config, CliError> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| CliError::Input(format!("--config {}: {e}", path.display())))?;
+    let text = if sets.is_empty() {
+        text
+    } else {
+        let mut doc: serde_json::Value = serde_json::from_str(&text)
+            .map_err(|e| CliError::Input(format!("{}: config $: {e}", path.display())))?;
+        for kv in sets {
+            let (key, value) = kv
+                .split_once('=')
+                .ok_or_else(|| CliError::Input(format!("--set {kv}: expected key=value")))?;
+            let value: serde_json::Value = serde_json::from_str(value)
+                .map_err(|e| CliError::Input(format!("--set {kv}: value is not JSON: {e}")))?;
+            let mut slot = &mut doc;
+            for part in key.split('.') {
+                slot = slot
+                    .as_object_mut()
+                    .ok_or_else(|| CliError::Input(format!("--set {kv}: {key} is not a field")))?
+                    .entry(part.to_string())
+                    .or_insert(serde_json::Value::Null);
+            }
+            *slot = value;
+        }
+        doc.to_string()
+    };
+    Config::from_json(&text).map_err(|e| CliError::Input(format!("{}: {e}", path.display())))
+}
+
+/// Expands `--set` overrides (each `key=v1,v2,...`) into the grid of
+/// scenarios over every config file.
+pub fn scenarios_from_files(paths: &[PathBuf], sets: &[String]) -> Result<Vec<Scenario>, CliError> {
+    let mut axes: Vec<(String, Vec<String>)> = Vec::new();
+    for kv in sets {
+        let (key, values) = kv
+            .split_once('=')
+            .ok_or_else(|| CliError::Input(format!("--set {kv}: expected key=value")))?;
+        axes.push((
+            key.to_string(),
+            values.split(',').map(str::to_string).collect(),
+        ));
+    }
+    let mut grid: Vec<Vec<(String, String)>> = vec![Vec::new()];
+    for (key, values) in &axes {
+        grid = grid
+            .into_iter()
+            .flat_map(|point| {
+                values.iter().map(move |v| {
+                    let mut p = point.clone();
+                    p.push((key.clone(), v.clone()));
+                    p
+                })
+            })
+            .collect();
+    }
+    let sweep = axes.iter().any(|(_, v)| v.len() > 1);
+    let mut out = Vec::new();
+    for path in paths {
+        let stem = path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| path.display().to_string());
+        for point in &grid {
+            let overrides: Vec<String> = point.iter().map(|(k, v)| format!("{k}={v}")).collect();
+            let label = if sweep {
+                format!("{stem}[{}]", overrides.join(","))
+            } else {
+                stem.clone()
+            };
+            let cfg = load_config_with(path, &overrides)?;
+            out.push(Scenario::new(label, cfg, overrides));
+        }
+    }
+    let mut labels: Vec<&str> = out.iter().map(|s| s.label.as_str()).collect();
+    labels.sort_unstable();
+    if labels.windows(2).any(|w| w[0] == w[1]) {
+        return Err(CliError::Input(
+            "--config: two scenarios share a label (same file stem twice?)".into(),
+        ));
+    }
+    Ok(out)
+}
