@@ -1,15 +1,15 @@
 //! `analysis check`: every property of `kernel::trace_check` re-derived
 //! from a trace file and the config it was made with.
 
-use crate::config_file::load_config;
+use crate::config_file::load_config_single;
 use crate::error::CliError;
 use kernel::trace_check::{self, Limits};
 use std::path::Path;
 
 /// The `check` command: PASS with the measured margins, or the first 20
 /// violations (exit 1).
-pub fn command(config: &Path, trace: &Path) -> Result<(), CliError> {
-    let cfg = load_config(config)?;
+pub fn command(config: &Path, sets: &[String], trace: &Path) -> Result<(), CliError> {
+    let cfg = load_config_single(config, sets)?;
     let text = std::fs::read_to_string(trace)
         .map_err(|e| CliError::Input(format!("{}: {e}", trace.display())))?;
     let records = kernel::trace::parse(&text).map_err(CliError::Input)?;

@@ -23,6 +23,10 @@ pub struct RunArgs {
     /// Scenario config (JSON), e.g. fixtures/paper-L4.json.
     #[arg(long)]
     pub config: PathBuf,
+    /// Override config fields, `key=value` (values as JSON, dotted keys
+    /// reach sections; repeatable; one value per key, as for replicate).
+    #[arg(long = "set")]
+    pub set: Vec<String>,
     /// Allocation policy.
     #[arg(long, default_value = "frtm")]
     pub policy: PolicyKind,
@@ -125,6 +129,10 @@ pub struct MeanfieldArgs {
     /// Scenario config (JSON), e.g. fixtures/paper-L4.json.
     #[arg(long)]
     pub config: PathBuf,
+    /// Override config fields, `key=value` (values as JSON, dotted keys
+    /// reach sections; repeatable; one value per key, as for replicate).
+    #[arg(long = "set")]
+    pub set: Vec<String>,
     /// Allocation policy.
     #[arg(long, default_value = "rtsm")]
     pub policy: PolicyKind,
@@ -285,6 +293,10 @@ enum Command {
         /// The config the trace was made with.
         #[arg(long)]
         config: PathBuf,
+        /// Override config fields, `key=value` (values as JSON, dotted keys
+        /// reach sections; repeatable; one value per key, as for replicate).
+        #[arg(long = "set")]
+        set: Vec<String>,
         /// The trace file.
         trace: PathBuf,
     },
@@ -314,7 +326,7 @@ pub fn main() -> Result<(), CliError> {
     match cli.command {
         Command::Run { run, json } => crate::run::command(&run, json),
         Command::Trace { run, out } => crate::trace::command(&run, &out),
-        Command::Check { config, trace } => crate::check::command(&config, &trace),
+        Command::Check { config, set, trace } => crate::check::command(&config, &set, &trace),
         Command::Bench {
             json,
             max_n,

@@ -8,11 +8,6 @@ use crate::replicate::Scenario;
 use kernel::Config;
 use std::path::{Path, PathBuf};
 
-/// Reads and validates a config file.
-pub fn load_config(path: &Path) -> Result<Config, CliError> {
-    load_config_with(path, &[])
-}
-
 /// Reads a config file, applies `key=value` overrides (dotted keys reach
 /// into sections, values are JSON), then validates.
 pub fn load_config_with(path: &Path, sets: &[String]) -> Result<Config, CliError> {
@@ -44,19 +39,42 @@ pub fn load_config_with(path: &Path, sets: &[String]) -> Result<Config, CliError
     Config::from_json(&text).map_err(|e| CliError::Input(format!("{}: {e}", path.display())))
 }
 
+/// Reads a config file with the `--set` overrides of a command that makes
+/// or reads one run (`run`, `trace`, `view`, `check`, `meanfield`): each
+/// key takes one value; a sweep `key=a,b` is an input error.
+pub fn load_config_single(path: &Path, sets: &[String]) -> Result<Config, CliError> {
+    let mut overrides = Vec::new();
+    for (key, values) in parse_sets(sets)? {
+        if values.len() > 1 {
+            return Err(CliError::Input(format!(
+                "--set {key}={}: one value per key here (a sweep needs replicate or plot)",
+                values.join(",")
+            )));
+        }
+        overrides.push(format!("{key}={}", values[0]));
+    }
+    load_config_with(path, &overrides)
+}
+
+/// Splits each `--set key=v1,v2,...` into its key and values.
+fn parse_sets(sets: &[String]) -> Result<Vec<(String, Vec<String>)>, CliError> {
+    sets.iter()
+        .map(|kv| {
+            let (key, values) = kv
+                .split_once('=')
+                .ok_or_else(|| CliError::Input(format!("--set {kv}: expected key=value")))?;
+            Ok((
+                key.to_string(),
+                values.split(',').map(str::to_string).collect(),
+            ))
+        })
+        .collect()
+}
+
 /// Expands `--set` overrides (each `key=v1,v2,...`) into the grid of
 /// scenarios over every config file.
 pub fn scenarios_from_files(paths: &[PathBuf], sets: &[String]) -> Result<Vec<Scenario>, CliError> {
-    let mut axes: Vec<(String, Vec<String>)> = Vec::new();
-    for kv in sets {
-        let (key, values) = kv
-            .split_once('=')
-            .ok_or_else(|| CliError::Input(format!("--set {kv}: expected key=value")))?;
-        axes.push((
-            key.to_string(),
-            values.split(',').map(str::to_string).collect(),
-        ));
-    }
+    let axes = parse_sets(sets)?;
     let mut grid: Vec<Vec<(String, String)>> = vec![Vec::new()];
     for (key, values) in &axes {
         grid = grid

@@ -6,7 +6,7 @@
 //! thresholds beside them; `--json` writes the curves (docs/output.md).
 
 use crate::cli::MeanfieldArgs;
-use crate::config_file::load_config;
+use crate::config_file::load_config_single;
 use crate::error::CliError;
 use crate::output::write_output;
 use kernel::{Config, PolicyKind};
@@ -140,7 +140,7 @@ pub fn table(label: &str, c: &Comparison, solve_ms: f64) -> String {
 
 /// The `meanfield` command: the table on stdout, the curves as JSON.
 pub fn command(args: &MeanfieldArgs) -> Result<(), CliError> {
-    let cfg = load_config(&args.config)?;
+    let cfg = load_config_single(&args.config, &args.set)?;
     let opts = model::Options {
         stride: args.stride,
         depletion: !args.no_depletion,

@@ -1,7 +1,7 @@
 //! `analysis run`: one run, its measures printed (a table, or one JSON line).
 
 use crate::cli::RunArgs;
-use crate::config_file::load_config;
+use crate::config_file::load_config_single;
 use crate::error::CliError;
 use kernel::trace::NoTrace;
 use kernel::{Config, RunOptions};
@@ -13,7 +13,7 @@ pub fn run_one(
     args: &RunArgs,
     sink: &mut dyn kernel::trace::TraceSink,
 ) -> Result<(Config, kernel::RunResult), CliError> {
-    let cfg = load_config(&args.config)?;
+    let cfg = load_config_single(&args.config, &args.set)?;
     let opts = RunOptions {
         check_invariants: args.check_invariants,
         integrator: args.integrator.resolve()?,

@@ -335,3 +335,101 @@ fn meanfield_writes_its_keys_and_rejects_bad_input() {
         None,
     );
 }
+
+#[test]
+fn single_run_commands_take_set_overrides() {
+    let l3 = fixture("paper-L3.json");
+    let l3 = l3.to_str().unwrap();
+    let run = |extra: &[&str]| {
+        let o = bin()
+            .args(["run", "--json", "--policy", "rtsm", "--config", l3])
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()
+    };
+    let plain = run(&[]);
+    let more = run(&["--set", "n_robots=20"]);
+    assert_ne!(plain["config_hash"], more["config_hash"]);
+    // m_v is avoidances over N_T: the override reached the run.
+    let (m_v, avoid) = (more["m_v"].as_f64().unwrap(), more["avoidances"].as_f64());
+    assert_eq!(m_v, avoid.unwrap() / 20.0);
+
+    // trace and check with the same overrides agree; without them the
+    // check fails on the config hash.
+    let out = scratch("set.jsonl");
+    let sets = ["--set", "n_robots=20", "--set", "artm.alpha=0.5"];
+    let o = bin()
+        .args(["trace", "--policy", "artm", "--config", l3, "--out"])
+        .arg(&out)
+        .args(sets)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let check = |extra: &[&str]| {
+        bin()
+            .args(["check", "--config", l3])
+            .args(extra)
+            .arg(&out)
+            .output()
+            .unwrap()
+    };
+    let o = check(&sets);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stdout));
+    let o = check(&[]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("config_hash"));
+
+    // A sweep is for replicate and plot; bad keys and values name themselves.
+    let never = scratch("never-set.jsonl");
+    let never_s = never.to_str().unwrap();
+    for (args, needle) in [
+        (
+            vec![
+                "trace",
+                "--config",
+                l3,
+                "--set",
+                "n_robots=5,10",
+                "--out",
+                never_s,
+            ],
+            "one value per key",
+        ),
+        (
+            vec!["run", "--config", l3, "--set", "n_robots=5,10"],
+            "sweep",
+        ),
+        (
+            vec!["check", "--config", l3, "--set", "n_robots=5,10", never_s],
+            "sweep",
+        ),
+        (
+            vec!["meanfield", "--config", l3, "--set", "n_robots=5,10"],
+            "sweep",
+        ),
+        (
+            vec!["run", "--config", l3, "--set", "camera_range"],
+            "--set",
+        ),
+        (
+            vec!["run", "--config", l3, "--set", "nonsense=1"],
+            "nonsense",
+        ),
+        (
+            vec![
+                "trace",
+                "--config",
+                l3,
+                "--set",
+                "camera_range=-1",
+                "--out",
+                never_s,
+            ],
+            "$.camera_range",
+        ),
+    ] {
+        common::rejects(&args, needle, Some(&never));
+    }
+}
