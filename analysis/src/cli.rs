@@ -316,8 +316,15 @@ pub fn main() -> Result<(), CliError> {
                 let _ = e.print();
                 return Ok(());
             }
+            // One line: clap's first, with what it lists after a colon
+            // ("required arguments were not provided: --config <CONFIG>").
             let text = e.to_string();
-            let first = text.lines().next().unwrap_or("bad arguments");
+            let mut lines = text.lines().map(str::trim).filter(|l| !l.is_empty());
+            let mut first = lines.next().unwrap_or("bad arguments").to_string();
+            if first.ends_with(':') {
+                let listed: Vec<&str> = lines.take_while(|l| !l.starts_with("Usage")).collect();
+                first = format!("{first} {}", listed.join(", "));
+            }
             return Err(CliError::Input(
                 first.trim_start_matches("error: ").to_string(),
             ));

@@ -144,6 +144,12 @@ fn missing_file_and_unknown_policy_exit_2() {
     assert_eq!(err.trim_end().lines().count(), 1, "{err}");
 }
 
+#[test]
+fn a_missing_argument_is_named() {
+    common::rejects(&["run", "--policy", "rtsm"], "--config <CONFIG>", None);
+    common::rejects(&["merge"], "<SHARDS>", None);
+}
+
 fn replicate(extra: &[&str]) -> std::process::Output {
     bin()
         .args(["replicate", "--config"])
