@@ -345,3 +345,17 @@ pub fn table(r: &BenchReport) -> String {
     }
     s
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `fixtures/scaled-1500.json` (what `view` and the browser test replay
+    /// at 1,500 robots) is this module's scaling of the paper's 4 m arena.
+    #[test]
+    fn the_shipped_1500_robot_fixture_is_the_scaled_paper_arena() {
+        let shipped = Config::from_json(include_str!("../../fixtures/scaled-1500.json")).unwrap();
+        let base = Config::from_json(crate::paper::FIXTURES[0].1).unwrap();
+        assert_eq!(shipped, scaled_config(&base, 1_500, 12_000));
+    }
+}

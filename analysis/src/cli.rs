@@ -1,5 +1,5 @@
 //! Argument parsing and dispatch: each command's body lives in its own
-//! module (`run`, `trace`, `check`, `study` for replicate, `paper`, `plot`,
+//! module (`run`, `trace`, `view`, `check`, `study` for replicate, `paper`, `plot`,
 //! `audit`, `merge`, `bench`, `meanfield`).
 
 use crate::error::CliError;
@@ -41,15 +41,16 @@ pub struct RunArgs {
 }
 
 /// Which integrator advances time.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
 pub enum IntegratorKind {
     /// Exact, event to event.
+    #[default]
     Event,
     /// The fixed-step reference (moves by v dt, tests contacts every step).
     Stepped,
 }
 
-#[derive(clap::Args, Clone, Copy)]
+#[derive(clap::Args, Clone, Copy, Default)]
 pub struct IntegratorArgs {
     /// Time integration: exact events (default) or the fixed-step reference.
     #[arg(long, value_enum, default_value = "event")]
@@ -123,6 +124,30 @@ pub struct StudyArgs {
     pub quiet: bool,
 }
 
+/// The `view` command's arguments: a run to make, or a trace to render.
+#[derive(clap::Args)]
+pub struct ViewArgs {
+    /// Render this trace (JSON Lines, version 1 or 2) instead of making a run.
+    #[arg(long)]
+    pub trace: Option<PathBuf>,
+    /// Scenario config of the run to make; with --trace, where a version-1
+    /// trace's ledger comes from (else the paper's defaults).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Override config fields, `key=value`, as for run.
+    #[arg(long = "set", requires = "config")]
+    pub set: Vec<String>,
+    /// Allocation policy of the run.
+    #[arg(long, default_value = "frtm", conflicts_with = "trace")]
+    pub policy: PolicyKind,
+    /// Run seed.
+    #[arg(long, default_value_t = 1, conflicts_with = "trace")]
+    pub seed: u64,
+    /// Where to write the page (one self-contained HTML file).
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
 /// The `meanfield` command's arguments.
 #[derive(clap::Args)]
 pub struct MeanfieldArgs {
@@ -189,6 +214,12 @@ enum Command {
         /// Where to write the trace.
         #[arg(long)]
         out: PathBuf,
+    },
+    /// One run, or an existing trace, as a self-contained HTML page that
+    /// replays it in the browser (arena, robots by state, F(t), controls).
+    View {
+        #[command(flatten)]
+        args: ViewArgs,
     },
     /// Many runs per (config, policy), in parallel: mean, sd and 95 % CI of
     /// V_f, E_e, m_v, and Welch's test between every pair of policies.
@@ -333,6 +364,7 @@ pub fn main() -> Result<(), CliError> {
     match cli.command {
         Command::Run { run, json } => crate::run::command(&run, json),
         Command::Trace { run, out } => crate::trace::command(&run, &out),
+        Command::View { args } => crate::view::command(&args),
         Command::Check { config, set, trace } => crate::check::command(&config, &set, &trace),
         Command::Bench {
             json,

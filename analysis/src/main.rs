@@ -21,6 +21,7 @@ mod run;
 mod stats;
 mod study;
 mod trace;
+mod view;
 
 use std::process::ExitCode;
 

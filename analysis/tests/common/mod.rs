@@ -40,3 +40,23 @@ pub fn rejects(args: &[&str], needle: &str, out: Option<&Path>) {
         assert!(!p.exists(), "{args:?}: output written");
     }
 }
+
+/// Runs `analysis view args --out out` from the repository's root (so
+/// `fixtures/...` paths read as in the README); asserts success and
+/// returns the page.
+pub fn view(args: &[&str], out: &Path) -> String {
+    let o = bin()
+        .current_dir(root())
+        .arg("view")
+        .args(args)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "view {args:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    std::fs::read_to_string(out).unwrap()
+}
