@@ -457,6 +457,24 @@ fn paper_runs_are_shown_exactly_and_play() {
         1 + upto.windows(2).filter(|w| w[0].state != w[1].state).count()
     };
     assert_eq!(robot["history"].as_u64().unwrap() as usize, changes.min(41));
+    // A click where no robot is lets go of it.
+    let corner = [0.1, trace.header.arena_side - 0.1];
+    assert!((0..trace.header.n_robots).all(|j| {
+        let (q, _) = trace.at(j, t);
+        (q[0] - corner[0]).hypot(q[1] - corner[1]) > 0.5
+    }));
+    let at: Value = eval(
+        &tab,
+        &format!("replay.toPage({}, {})", corner[0], corner[1]),
+    );
+    tab.click_point(headless_chrome::browser::tab::point::Point {
+        x: at["x"].as_f64().unwrap(),
+        y: at["y"].as_f64().unwrap(),
+    })
+    .unwrap();
+    assert_eq!(eval::<i64>(&tab, "replay.selected()"), -1);
+    let id: String = eval(&tab, "document.getElementById('robot-id').dataset.value");
+    assert_eq!(id, "", "the robot panel is cleared");
 
     // Play for about a second at 10x: time advances, frames are drawn.
     seek(&tab, 100.0);

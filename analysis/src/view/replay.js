@@ -749,6 +749,12 @@
   function select(i) {
     state.selected = i >= 0 && i < N ? i : -1;
     $("robot").classList.toggle("none", state.selected < 0);
+    if (state.selected < 0) {
+      for (const id of ["robot-id", "robot-state", "robot-n", "robot-theta", "robot-avoid"]) {
+        show(id, "", "\u2013");
+      }
+      $("robot-history").textContent = "";
+    }
     state.dirty = true;
   }
   let drag = null;
