@@ -8,12 +8,30 @@
 //! `bench-point` subcommand) so that its peak resident memory (`VmHWM` of
 //! /proc/self/status) belongs to that point alone.
 
-use crate::cli::CliError;
+use crate::error::CliError;
+use crate::output::write_output;
 use crate::replicate::{Plan, Scenario, Seeding};
 use kernel::trace::NoTrace;
 use kernel::{Config, Integrator, PolicyKind, RunOptions};
 use serde::{Deserialize, Serialize};
+use std::path::Path;
 use std::time::Instant;
+
+/// The `bench` command: the table on stdout, the report as JSON.
+pub fn command(
+    json: Option<&Path>,
+    max_n: usize,
+    paper_runs: u64,
+    stepped_runs: u64,
+) -> Result<(), CliError> {
+    let report = run(max_n, paper_runs, stepped_runs)?;
+    print!("{}", table(&report));
+    if let Some(path) = json {
+        let text = serde_json::to_string_pretty(&report).expect("serialises") + "\n";
+        write_output(path, text.as_bytes())?;
+    }
+    Ok(())
+}
 
 /// Robot counts of the scaling series (the paper's 15 times 10^0..10^4).
 pub const SCALING_N: [usize; 5] = [15, 150, 1_500, 15_000, 150_000];
@@ -326,4 +344,18 @@ pub fn table(r: &BenchReport) -> String {
         ));
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `fixtures/scaled-1500.json` (what `view` and the browser test replay
+    /// at 1,500 robots) is this module's scaling of the paper's 4 m arena.
+    #[test]
+    fn the_shipped_1500_robot_fixture_is_the_scaled_paper_arena() {
+        let shipped = Config::from_json(include_str!("../../fixtures/scaled-1500.json")).unwrap();
+        let base = Config::from_json(crate::paper::FIXTURES[0].1).unwrap();
+        assert_eq!(shipped, scaled_config(&base, 1_500, 12_000));
+    }
 }

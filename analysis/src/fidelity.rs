@@ -10,6 +10,11 @@
 //! (Welch's, from both samples), so neither noise alone nor a difference
 //! within tolerance fails it.
 
+use crate::cli::FidelityArgs;
+use crate::config_file::load_config_single;
+use crate::error::CliError;
+use crate::study::set_threads;
+use crate::output::write_output;
 use crate::stats::estimate;
 use kernel::trace::NoTrace;
 use kernel::{Config, PolicyKind, RunOptions};
@@ -337,4 +342,41 @@ pub fn table(reports: &[CellReport]) -> String {
         }
     }
     out
+}
+
+/// `analysis fidelity`: every reference cell (or those `--policy` and
+/// `--camera` pick) beside the kernel; exit 1 if any cell fails.
+pub fn command(args: &FidelityArgs) -> Result<(), CliError> {
+    set_threads(args.threads)?;
+    let configs = args
+        .config
+        .iter()
+        .map(|p| load_config_single(p, &args.set))
+        .collect::<Result<Vec<_>, _>>()?;
+    let refs: Vec<&Path> = args.reference.iter().map(|p| p.as_path()).collect();
+    let cells: Vec<Cell> = load_reference(&refs)
+        .map_err(CliError::Input)?
+        .into_iter()
+        .filter(|c| args.policy.is_empty() || args.policy.contains(&c.policy))
+        .filter(|c| args.camera.is_none_or(|r| c.camera_range == r))
+        .collect();
+    if cells.is_empty() {
+        return Err(CliError::Input(
+            "--policy/--camera: no reference cell matches".into(),
+        ));
+    }
+    let reports = run_cells(&cells, &configs, args.runs).map_err(CliError::Failed)?;
+    print!("{}", table(&reports));
+    if let Some(path) = &args.json {
+        let text = serde_json::to_string_pretty(&reports).expect("serialisable") + "\n";
+        write_output(path, text.as_bytes())?;
+    }
+    let failed = reports.iter().filter(|r| !r.pass()).count();
+    if failed > 0 {
+        return Err(CliError::Failed(format!(
+            "{failed} of {} reference cells differ beyond tolerance",
+            reports.len()
+        )));
+    }
+    Ok(())
 }

@@ -5,16 +5,24 @@
 
 mod audit;
 mod bench;
-mod fidelity;
+mod check;
 mod cli;
+mod config_file;
+mod error;
+mod fidelity;
 mod journal;
 mod meanfield;
+mod merge;
 mod output;
 mod paper;
 mod plot;
 mod replicate;
 mod report;
+mod run;
 mod stats;
+mod study;
+mod trace;
+mod view;
 
 use std::process::ExitCode;
 

@@ -422,7 +422,12 @@ impl Sim<'_> {
     /// The reference's "target reachable": a capturing robot can touch its
     /// item before anything its ring sees in the item's direction (the item
     /// within 45 degrees of the heading, and no lit ray within 30 degrees of
-    /// it reading less than the remaining distance plus 1 cm).
+    /// it reading less than the remaining distance plus 1 cm). The reference
+    /// turns a reading into a distance as `-ln(reading)`, while the
+    /// foot-bot's sensor reads `0.0100527 / (d + 0.000163144)` (1 within
+    /// 0.0099 m); the test is kept as the reference computes it, so only
+    /// an obstacle within a centimetre or two of the sensor blocks
+    /// (docs/model.md section 4).
     fn target_reachable(&self, i: usize) -> bool {
         let t = self.now.t;
         let r = &self.world.robots[i];
@@ -441,7 +446,9 @@ impl Sim<'_> {
         }
         let window = std::f64::consts::PI / 6.0;
         !self.read_ring(i).iter().any(|x| {
-            wrap(self.ring.angles[x.sensor] - bearing).abs() <= window && x.distance < need + 0.01
+            let reading = crate::ir_ring::foot_bot_reading(x.distance);
+            wrap(self.ring.angles[x.sensor] - bearing).abs() <= window
+                && -reading.ln() < need + 0.01
         })
     }
 
@@ -624,16 +631,15 @@ impl Sim<'_> {
         } else if self.cfg.steer_tau > 0.0 && bearing.abs() > STEER_DONE && self.turn_rate.is_finite()
         {
             let until = crate::sim::tick_after(t, self.cfg.control_period);
-            let dt = until - t;
             let rate = (bearing / self.cfg.steer_tau).clamp(-self.turn_rate, self.turn_rate);
-            // The arc of one period: turn rate * dt; its chord points half-way
-            // and is shorter by sinc(half the angle).
-            let half = 0.5 * rate * dt;
-            let sinc = if half == 0.0 { 1.0 } else { half.sin() / half };
-            let dir = wrap(h + half);
+            // The reference's physics (dynamics2d) sets a body's velocity once
+            // per step, along its heading at the step's start, and turns the
+            // body meanwhile: the robot drives straight along `h` at full
+            // speed for the period while its body turns by rate * dt.
+            let dir = wrap(h);
             let state = self.world.robots[i].state;
             let m = Motion {
-                v: heading::unit(dir) * (self.world.speed * sinc),
+                v: heading::unit(dir) * self.world.speed,
                 heading: dir,
                 omega: 0.0,
             };

@@ -180,6 +180,17 @@ impl Ring {
     }
 }
 
+/// What a foot-bot IR sensor reads for an obstacle `d` metres away (ARGoS's
+/// `CFootBotProximityDefaultSensor`): 1 within 0.009889556 m, else
+/// `0.0100527 / (d + 0.000163144)` (about 0.1 at the 0.1 m range).
+pub fn foot_bot_reading(d: f64) -> f64 {
+    if d < 0.009889556 {
+        1.0
+    } else {
+        0.0100527 / (d + 0.000163144)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
