@@ -689,6 +689,14 @@ impl Sim<'_> {
             self.after_turn(i, then, wrap(target));
             return;
         }
+        // The physics' slip: the body falls short of the commanded turn.
+        let slip = if self.cfg.turn_slip_prob > 0.0
+            && self.world.robots[i].slip_rng.random::<f64>() < self.cfg.turn_slip_prob
+        {
+            self.cfg.turn_slip_deg.to_radians().min(delta.abs())
+        } else {
+            0.0
+        };
         let state = self.world.robots[i].state;
         let mut until = t + delta.abs() / self.turn_rate;
         let mut rate = self.turn_rate;
@@ -700,12 +708,13 @@ impl Sim<'_> {
             until = (crate::sim::tick_index(t, period) + steps) * period;
             rate = delta.abs() / (until - t);
         }
+        rate *= (delta.abs() - slip) / delta.abs();
         let m = Motion {
             v: Vec2::zeros(),
             heading: h,
             omega: delta.signum() * rate,
         };
-        let target = h + delta;
+        let target = h + delta - delta.signum() * slip;
         self.set_motion(
             i,
             m,

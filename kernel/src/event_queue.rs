@@ -73,22 +73,26 @@ pub enum Event {
 impl Event {
     /// Tie rank among simultaneous events (lower first).
     pub fn rank(&self) -> u8 {
+        // The reference controller's order of checks within a step: for a
+        // returning robot, arrival before anything it sees; for a capturing
+        // one, the grab, then T2, then losing the item; for a searching one,
+        // T2, then the camera, then the IR ring; turns and timers after.
         match self {
             Event::CellCross { .. } => 0,
             Event::RobotContact { .. } => 1,
             Event::BodyContact { .. } => 2,
-            Event::RaySees { .. } => 3,
-            Event::WallContact { .. } => 4,
-            Event::RayWall { .. } => 5,
-            Event::FoodTouched { .. } => 6,
+            Event::WallContact { .. } => 3,
+            Event::FoodTouched { .. } => 4,
+            Event::NestEntered => 5,
+            Event::SearchTimeout => 6,
             Event::FoodSeen { .. } => 7,
             Event::FoodOutOfRange { .. } => 8,
-            Event::NestEntered => 9,
-            Event::TurnEnd => 10,
-            Event::SideStepEnd => 11,
-            Event::Poll => 12,
-            Event::Retry => 13,
-            Event::SearchTimeout => 14,
+            Event::RaySees { .. } => 9,
+            Event::RayWall { .. } => 10,
+            Event::TurnEnd => 11,
+            Event::SideStepEnd => 12,
+            Event::Poll => 13,
+            Event::Retry => 14,
             Event::DepositDone => 15,
             Event::Decision { .. } => 16,
             Event::Window { .. } => 17,
@@ -100,7 +104,7 @@ impl Event {
     /// Rank of [`Event::Decision`], the instant within a tick at which decisions are drawn.
     pub const DECISION_RANK: u8 = 16;
     /// Rank of [`Event::Poll`].
-    pub const POLL_RANK: u8 = 12;
+    pub const POLL_RANK: u8 = 13;
 }
 
 /// Position of an event in the total order.

@@ -25,6 +25,8 @@ pub enum Purpose {
     Food = 4,
     /// Policy-internal noise of one robot (ARTM's attractor selection).
     Threshold = 5,
+    /// The physics' slip of one robot's in-place turns.
+    Slip = 6,
 }
 
 /// Owner id of the global streams.

@@ -260,6 +260,7 @@ pub struct Robot {
     pub seg_t0: f64,
     pub seg_p0: Vec2,
     pub heading_rng: ChaCha8Rng,
+    pub slip_rng: ChaCha8Rng,
     pub decision_rng: ChaCha8Rng,
 }
 
@@ -363,6 +364,7 @@ impl World {
                     seg_t0: 0.0,
                     seg_p0: p,
                     heading_rng: stream(seed, i as u32, Purpose::Heading),
+                    slip_rng: stream(seed, i as u32, Purpose::Slip),
                     decision_rng: stream(seed, i as u32, Purpose::Decision),
                 }
             })
