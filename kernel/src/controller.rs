@@ -141,8 +141,13 @@ impl Sim<'_> {
                     }));
                 }
                 // A report only raises thresholds (the `Policy` contract),
-                // so the decision box still holds whatever it changed.
-                self.policy.on_report(i, report, t);
+                // so the decision box still holds whatever it changed. A
+                // sampled controller's tick reads the reports made before it.
+                if self.cfg.sampled_control {
+                    self.held_reports.push((i, report, t));
+                } else {
+                    self.policy.on_report(i, report, t);
+                }
             }
             Event::TurnEnd => {
                 if let Maneuver::Turn { target, then, .. } = self.world.robots[i].maneuver {

@@ -146,6 +146,12 @@ pub(crate) struct Sim<'a> {
     /// The event being applied: decides which ticks are already drawn.
     pub now: EventKey,
     pub n_wait: usize,
+    /// The swarm at the start of the current instant (sampled control).
+    pub tick_view: TickView,
+    /// Reports to the nest made at the current instant, handed to the
+    /// policy when the next instant begins (sampled control: the reference
+    /// sums them after its robots have stepped).
+    pub held_reports: Vec<(usize, u64, f64)>,
     /// Robots in each state (`State::index`), for the occupancy series.
     pub occupancy: Occupancy,
     /// Robots to re-predict once the current event is applied.
@@ -195,6 +201,14 @@ pub(crate) struct Sim<'a> {
     pub heading_grid: Option<crate::heading::ReferenceGrid>,
     /// Trips, time shares and avoidance places (`metrics::Diagnostics`).
     pub diag: Diagnostics,
+}
+
+/// The swarm as it stood when the current instant began.
+#[derive(Clone, Copy, Debug)]
+pub struct TickView {
+    pub t: f64,
+    pub n_wait: usize,
+    pub food: f64,
 }
 
 /// The box of swarm states in which each waiting robot's bound `p_bar`
@@ -276,6 +290,12 @@ impl<'a> Sim<'a> {
                 slot: 0,
             },
             n_wait: n,
+            tick_view: TickView {
+                t: f64::NEG_INFINITY,
+                n_wait: n,
+                food: cfg.initial_food,
+            },
+            held_reports: Vec::new(),
             occupancy: {
                 let mut o = [0; 6];
                 o[State::Wait.index()] = n as u32;
@@ -405,7 +425,11 @@ impl<'a> Sim<'a> {
     /// Sets the decision box around the swarm as it is now and aims the
     /// F-level clock at its floor. Does not re-draw anyone (`reset_box` does).
     fn set_box(&mut self) {
-        let f = self.ledger.food_at(self.now.t);
+        let mut f = self.ledger.food_at(self.now.t);
+        if self.cfg.sampled_control && self.tick_view.t == self.now.t {
+            // This instant's decisions read F as it was when it began.
+            f = f.min(self.tick_view.food);
+        }
         let fd = self.cfg.desired_food;
         let width = BOX_MIN_WIDTH
             .max(BOX_PERIODS * self.ledger.food_slope().abs() * self.cfg.control_period);
@@ -415,7 +439,7 @@ impl<'a> Sim<'a> {
         let n = self.world.robots.len();
         let nw_high = if self.policy.reads_n_wait() {
             let dn = ((BOX_THETA * self.world.side).ceil() as usize).max(1);
-            (self.n_wait + dn).min(n)
+            (self.n_wait.max(self.tick_view.n_wait) + dn).min(n)
         } else {
             n
         };
@@ -460,13 +484,43 @@ impl<'a> Sim<'a> {
 
     /// P_f of waiting robot `i` at tick `tick`, from the swarm as it is.
     pub(crate) fn p_now(&self, i: usize, tick: u64) -> f64 {
-        let f = self.ledger.food_at(self.cfg.tick_time(tick));
+        let t = self.cfg.tick_time(tick);
+        let f = if self.cfg.sampled_control && t == self.tick_view.t {
+            self.tick_view.food
+        } else {
+            self.ledger.food_at(t)
+        };
         if f > self.cfg.buffer_food {
             return 0.0;
         }
         let s = crate::allocation::stimulus(self.cfg.desired_food, f);
         self.policy
-            .p_forage(i, self.world.robots[i].n, s, &self.observables())
+            .p_forage(i, self.world.robots[i].n, s, &self.decision_view(t))
+    }
+
+    /// What a decision at `t` observes of the swarm. A sampled controller
+    /// (the reference's step) reads N_w and F as they stood at the start of
+    /// the tick, before any robot moved at it; otherwise, as they are.
+    fn decision_view(&self, t: f64) -> Observables {
+        let mut obs = self.observables();
+        if self.cfg.sampled_control && t == self.tick_view.t {
+            obs.n_wait = self.tick_view.n_wait;
+        }
+        obs
+    }
+
+    /// A new instant `t` begins: the swarm as it stands now is what a tick's
+    /// decisions read (sampled control), and the reports held since the
+    /// previous instant reach the policy.
+    fn begin_instant(&mut self, t: f64) {
+        for (i, count, at) in std::mem::take(&mut self.held_reports) {
+            self.policy.on_report(i, count, at);
+        }
+        self.tick_view = TickView {
+            t,
+            n_wait: self.n_wait,
+            food: self.ledger.food_at(t),
+        };
     }
 
     /// A candidate decision of robot `i` at `tick` has come: kept with
@@ -543,6 +597,7 @@ impl<'a> Sim<'a> {
                 }
             } else {
                 instant = (key.t, 1);
+                self.begin_instant(key.t);
             }
             if !self.is_current(&event) {
                 self.stale += 1;
