@@ -154,10 +154,6 @@ impl Sim<'_> {
                     if then != AfterTurn::Goal {
                         self.world.robots[i].turn_ended = t;
                     }
-                    if then == AfterTurn::SideStep && std::env::var("DBG").is_ok() {
-                        let front: Vec<(usize, f64)> = self.read_ring(i).iter().filter(|x| self.ring.is_front(x.sensor)).map(|x| (x.sensor, x.distance)).collect();
-                        eprintln!("SIDETURN {} {:?}", front.len(), front);
-                    }
                     self.after_turn(i, then, wrap(target));
                 }
             }
@@ -356,8 +352,6 @@ impl Sim<'_> {
                 .filter_map(|x| x.robot.map(|j| (x.distance, j)))
                 .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
             if let Some((_, j)) = ahead {
-                if std::env::var("DBG").is_ok() { let k = if self.world.robots[i].turn_ended == t {1} else {2}; let d = (p - self.world.nest_c).norm(); let place = if d < self.world.nest_r {"nest"} else if d < self.world.nest_r + 0.25 {"rim"} else {"out"}; eprintln!("ONSET {} {} {} {:?}", k, hits.len(), place, self.world.robots[i].state);
-                    if k == 1 && hits.len() == 1 { let x = hits[0]; let cd = x.robot.map(|j| (self.world.robots[j].pos(t) - p).norm()); eprintln!("SINGLE sensor_angle {:.1} dist {:.4} centre {:?} state {:?}", self.ring.angles[x.sensor].to_degrees(), x.distance, cd, self.world.robots[i].state); } }
                 self.count_avoidance(i, j);
             }
         }

@@ -20,14 +20,18 @@
 use crate::config::Config;
 use crate::geometry::{point_segment_distance, wall_distance, Vec2, WALL_NORMALS};
 use crate::heading::{unit, wrap};
+use nalgebra::Rotation2;
 use crate::world::CONTACT_TOL;
 use std::f64::consts::TAU;
 
 /// The ring's layout.
 #[derive(Clone, Debug)]
 pub struct Ring {
-    /// Each sensor's angle from the heading, in `(-pi, pi]`.
+    /// Each sensor's angle from the heading, in `(-pi, pi]`, and its unit
+    /// vector in the body frame (rays in the world are these rotated by the
+    /// heading: one sine and cosine per robot, not per ray).
     pub angles: Vec<f64>,
+    dirs: Vec<Vec2>,
     /// Indices of the front-cone sensors (`|angle| < front_cone`).
     pub front: Vec<usize>,
     /// Where a ray starts and ends, from the robot's centre: the body
@@ -63,8 +67,10 @@ impl Ring {
             })
             .collect();
         let front = (0..n).filter(|&k| angles[k].abs() < cone).collect();
+        let dirs = angles.iter().map(|&a| unit(a)).collect();
         Ring {
             angles,
+            dirs,
             front,
             s0: cfg.robot_radius,
             s1: cfg.robot_radius + cfg.ir_range,
@@ -72,9 +78,17 @@ impl Ring {
         }
     }
 
-    /// Ray `k`'s segment, relative to the robot's centre, for heading `h`.
-    pub fn segment(&self, k: usize, h: f64) -> (Vec2, Vec2) {
-        let u = unit(h + self.angles[k]);
+    /// Ray `k`'s direction in the world, for a robot turned by `rot`
+    /// (`Rotation2::new(heading)`).
+    #[inline]
+    pub fn dir(&self, k: usize, rot: &Rotation2<f64>) -> Vec2 {
+        rot * self.dirs[k]
+    }
+
+    /// Ray `k`'s segment, relative to the robot's centre.
+    #[inline]
+    pub fn segment(&self, k: usize, rot: &Rotation2<f64>) -> (Vec2, Vec2) {
+        let u = self.dir(k, rot);
         (u * self.s0, u * self.s1)
     }
 
@@ -83,14 +97,13 @@ impl Ring {
         self.s1 + self.body
     }
 
-    /// Distance along ray `k` (robot at `p` with heading `h`) to a body
+    /// Distance along the ray of direction `u` (robot at `p`) to a body
     /// centred at `c`, if the ray meets it.
-    pub fn ray_disc(&self, k: usize, p: Vec2, h: f64, c: Vec2) -> Option<f64> {
-        let (a, b) = self.segment(k, h);
+    pub fn ray_disc(&self, u: Vec2, p: Vec2, c: Vec2) -> Option<f64> {
+        let (a, b) = (u * self.s0, u * self.s1);
         if point_segment_distance(c - p, a, b) > self.body + CONTACT_TOL {
             return None;
         }
-        let u = unit(h + self.angles[k]);
         let w = c - (p + a);
         let proj = w.dot(&u);
         let cc = w.norm_squared() - self.body * self.body;
@@ -101,9 +114,9 @@ impl Ring {
         Some((proj - disc.sqrt()).clamp(0.0, self.s1 - self.s0))
     }
 
-    /// Distance along ray `k` to wall `w` of an arena of `side`, if it meets it.
-    pub fn ray_wall(&self, k: usize, p: Vec2, h: f64, w: usize, side: f64) -> Option<f64> {
-        let u = unit(h + self.angles[k]);
+    /// Distance along the ray of direction `u` to wall `w` of an arena of
+    /// `side`, if it meets it.
+    pub fn ray_wall(&self, u: Vec2, p: Vec2, w: usize, side: f64) -> Option<f64> {
         let n = Vec2::from(WALL_NORMALS[w]);
         let toward = -u.dot(&n);
         if toward <= 0.0 {
@@ -126,7 +139,9 @@ impl Ring {
     /// lower id winning a tie between robots.
     pub fn read(&self, p: Vec2, h: f64, others: &[(usize, Vec2)], side: f64) -> Vec<Hit> {
         let mut hits = Vec::new();
+        let rot = Rotation2::new(h);
         for k in 0..self.angles.len() {
+            let u = self.dir(k, &rot);
             let mut best: Option<Hit> = None;
             let mut offer = |distance: f64, robot: Option<usize>| {
                 let better = match best {
@@ -150,12 +165,12 @@ impl Ring {
                 }
             };
             for &(j, c) in others {
-                if let Some(d) = self.ray_disc(k, p, h, c) {
+                if let Some(d) = self.ray_disc(u, p, c) {
                     offer(d, Some(j));
                 }
             }
             for w in 0..4 {
-                if let Some(d) = self.ray_wall(k, p, h, w, side) {
+                if let Some(d) = self.ray_wall(u, p, w, side) {
                     offer(d, None);
                 }
             }
@@ -173,9 +188,10 @@ impl Ring {
     /// normal is `n_out`, for heading `h`: the ray tips' furthest extent
     /// along `n_out` (0 if no front ray points toward it).
     pub fn front_extent(&self, h: f64, n_out: Vec2) -> f64 {
+        let rot = Rotation2::new(h);
         self.front
             .iter()
-            .map(|&k| self.s1 * unit(h + self.angles[k]).dot(&n_out))
+            .map(|&k| self.s1 * self.dir(k, &rot).dot(&n_out))
             .fold(0.0, f64::max)
     }
 }

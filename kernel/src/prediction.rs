@@ -105,9 +105,9 @@ fn rays_meet_body(ring: &Ring, cues: Cues, a: &Robot, b: &Robot, t0: f64) -> Opt
     let q = b.pos(t0) - a.pos(t0);
     let w = b.v - a.v;
     disc_span(q, w, Vec2::zeros(), ring.reach())?;
-    let h = a.heading_at(t0);
+    let rot = nalgebra::Rotation2::new(a.heading_at(t0));
     earliest(ring.front.iter().map(|&k| {
-        let (s, e) = ring.segment(k, h);
+        let (s, e) = ring.segment(k, &rot);
         cues.when(t0, capsule_span(q, w, s, e, ring.body)?)
     }))
 }
