@@ -121,11 +121,10 @@ pub struct Config {
     /// off its heading; within it, it steers straight at the goal (docs/model.md
     /// section 4: the stand-in for the reference's proportional steering).
     pub goal_rotate_deg: f64,
-    /// An in-place turn falls short of its heading by `turn_slip_deg` with
-    /// probability `turn_slip_prob` (the reference's physics engine loses one
-    /// sub-step of a turn now and then: docs/model.md section 4); 0: exact.
+    /// An in-place turn falls this far short of its heading as often as the
+    /// reference's physics engine makes it (`turn_slip`, measured; 0.6
+    /// degrees); 0: turns are exact.
     pub turn_slip_deg: f64,
-    pub turn_slip_prob: f64,
     /// Time constant of the reference's proportional steering toward a goal
     /// within `goal_rotate_deg` (turn rate bearing / tau, at most the in-place
     /// rate), applied once per control period; 0: straight at the goal at once.
@@ -221,8 +220,7 @@ impl Default for Config {
             ir_heading_grid_deg: 2.5,
             wheel_axis: 0.14,
             goal_rotate_deg: 45.0,
-            turn_slip_deg: 0.66,
-            turn_slip_prob: 0.173,
+            turn_slip_deg: 0.6,
             steer_tau: 0.5,
             ground_sensors: vec![
                 [0.063, 0.0116],

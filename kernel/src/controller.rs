@@ -688,11 +688,16 @@ impl Sim<'_> {
             self.after_turn(i, then, wrap(target));
             return;
         }
-        // The physics' slip: the body falls short of the commanded turn.
-        let slip = if self.cfg.turn_slip_prob > 0.0
-            && self.world.robots[i].slip_rng.random::<f64>() < self.cfg.turn_slip_prob
-        {
-            self.cfg.turn_slip_deg.to_radians().min(delta.abs())
+        // The physics' slip: the body falls short of the commanded turn
+        // (`TurnSlip`, measured on the reference's engine).
+        let slip = if self.cfg.turn_slip_deg > 0.0 && self.turn_rate.is_finite() {
+            let steps = delta.abs() / (self.turn_rate * self.cfg.control_period);
+            let p = crate::turn_slip::probability(then, steps);
+            if p > 0.0 && self.world.robots[i].slip_rng.random::<f64>() < p {
+                self.cfg.turn_slip_deg.to_radians().min(0.5 * delta.abs())
+            } else {
+                0.0
+            }
         } else {
             0.0
         };

@@ -43,6 +43,7 @@ pub mod sim;
 mod stepped;
 pub mod trace;
 pub mod trace_check;
+mod turn_slip;
 pub mod world;
 
 pub use config::{Config, ConfigError};
