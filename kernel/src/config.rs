@@ -447,7 +447,7 @@ impl Config {
             ("deadlock_retry", self.deadlock_retry),
             ("food_energy", self.food_energy),
         ] {
-            rule(pos(v), name, v.to_string(), "must be a finite number > 0");
+            rule(pos(v), name, format!("{v:?}"), "must be a finite number > 0");
         }
         for (name, v) in [
             ("sensing_gap", self.sensing_gap),
@@ -461,7 +461,7 @@ impl Config {
             rule(
                 nonneg(v),
                 name,
-                v.to_string(),
+                format!("{v:?}"),
                 "must be a finite number >= 0",
             );
         }
@@ -470,26 +470,26 @@ impl Config {
             ("desired_food", self.desired_food),
             ("buffer_food", self.buffer_food),
         ] {
-            rule(fin(v), name, v.to_string(), "must be a finite number");
+            rule(fin(v), name, format!("{v:?}"), "must be a finite number");
         }
         rule(
             self.heading_margin.is_finite()
                 && self.heading_margin >= 0.0
                 && self.heading_margin < std::f64::consts::FRAC_PI_4,
             "heading_margin",
-            self.heading_margin.to_string(),
+            format!("{:?}", self.heading_margin),
             "must be in [0, pi/4) radians",
         );
         rule(
             self.deadlock_retry >= self.min_turn_interval,
             "deadlock_retry",
-            self.deadlock_retry.to_string(),
+            format!("{:?}", self.deadlock_retry),
             "must be >= min_turn_interval (a retry must be allowed to turn)",
         );
         rule(
             self.buffer_food >= self.desired_food,
             "buffer_food",
-            self.buffer_food.to_string(),
+            format!("{:?}", self.buffer_food),
             "must be >= desired_food",
         );
         rule(
@@ -543,54 +543,58 @@ impl Config {
         rule(
             fin(self.frtm.theta) && self.frtm.theta > 0.0,
             "frtm.theta",
-            self.frtm.theta.to_string(),
+            format!("{:?}", self.frtm.theta),
             "must be a finite number > 0",
         );
         let a = &self.artm;
         rule(
             fin(a.theta_min) && a.theta_min > 0.0,
             "artm.theta_min",
-            a.theta_min.to_string(),
+            format!("{:?}", a.theta_min),
             "must be a finite number > 0",
         );
         rule(
             fin(a.theta_max) && a.theta_max > a.theta_min,
             "artm.theta_max",
-            a.theta_max.to_string(),
+            format!("{:?}", a.theta_max),
             "must be a finite number > artm.theta_min",
         );
         rule(
             fin(a.theta0) && a.theta0 >= a.theta_min && a.theta0 <= a.theta_max,
             "artm.theta0",
-            a.theta0.to_string(),
+            format!("{:?}", a.theta0),
             "must lie in [artm.theta_min, artm.theta_max]",
         );
         rule(
             nonneg(a.delta),
             "artm.delta",
-            a.delta.to_string(),
+            format!("{:?}", a.delta),
             "must be a finite number >= 0",
         );
         rule(
             fin(a.alpha) && (0.0..=1.0).contains(&a.alpha),
             "artm.alpha",
-            a.alpha.to_string(),
+            format!("{:?}", a.alpha),
             "must lie in [0, 1]",
         );
         if pos(self.arena_side) && pos(self.nest_radius) && pos(self.robot_radius) {
             rule(
                 2.0 * self.nest_radius < self.arena_side,
                 "nest_radius",
-                self.nest_radius.to_string(),
+                format!("{:?}", self.nest_radius),
                 "the nest (diameter 2 nest_radius) must lie inside the arena",
             );
             rule(
                 self.robot_radius < self.nest_radius,
                 "robot_radius",
-                self.robot_radius.to_string(),
+                format!("{:?}", self.robot_radius),
                 "must be < nest_radius",
             );
-            if nonneg(self.sensing_gap) && self.n_robots >= 1 && self.n_robots <= MAX_START_SITES {
+            if self.start_placement == StartPlacement::Lattice
+                && nonneg(self.sensing_gap)
+                && self.n_robots >= 1
+                && self.n_robots <= MAX_START_SITES
+            {
                 let sites = self.start_sites().len();
                 rule(
                     self.n_robots <= sites,
@@ -610,15 +614,214 @@ impl Config {
                 rule(
                     self.nest_radius + self.food_radius <= 0.95 * half,
                     "food_radius",
-                    self.food_radius.to_string(),
+                    format!("{:?}", self.food_radius),
                     "food must fit outside the nest: nest_radius + food_radius <= 0.95 (arena_side/2 - robot_radius)",
                 );
             }
         }
+        self.validate_robot(&mut rule);
+        self.validate_run_bounds(&mut rule);
         if errs.is_empty() {
             Ok(())
         } else {
             Err(ConfigError::Invalid(errs))
+        }
+    }
+
+    /// The foot-bot's sensing, turning and steering fields.
+    fn validate_robot(&self, rule: &mut impl FnMut(bool, &str, String, &str)) {
+        let within = |x: f64, lo: f64, hi: f64| x.is_finite() && x >= lo && x <= hi;
+        rule(
+            within(self.ir_range, 1e-4, 10.0) && self.ir_range > 0.0,
+            "ir_range",
+            format!("{:?}", self.ir_range),
+            "must be a number of metres in (0, 10]",
+        );
+        rule(
+            (3..=64).contains(&self.ir_sensors),
+            "ir_sensors",
+            self.ir_sensors.to_string(),
+            "must be an integer in [3, 64]",
+        );
+        rule(
+            within(self.ir_front_cone_deg, 1e-9, 180.0),
+            "ir_front_cone_deg",
+            format!("{:?}", self.ir_front_cone_deg),
+            "must be an angle in (0, 180] degrees",
+        );
+        // The current heading must be forbidden by any lit front sensor, or a
+        // manoeuvre could keep its heading and start again at once (a
+        // zero-time loop): the margin exceeds every front sensor's angle.
+        let n = self.ir_sensors.max(1) as f64;
+        let widest_front = (0..self.ir_sensors)
+            .map(|k| (k as f64 + 0.5) * 360.0 / n)
+            .map(|a| if a > 180.0 { 360.0 - a } else { a })
+            .filter(|&a| a < self.ir_front_cone_deg)
+            .fold(0.0, f64::max);
+        rule(
+            within(self.ir_free_margin_deg, 0.0, 179.0) && self.ir_free_margin_deg > widest_front,
+            "ir_free_margin_deg",
+            format!("{:?}", self.ir_free_margin_deg),
+            &format!(
+                "must be an angle in ({widest_front}, 179] degrees: beyond every front-cone sensor, so a manoeuvre always turns"
+            ),
+        );
+        let grid_ok = self.ir_heading_grid_deg == 0.0
+            || within(self.ir_heading_grid_deg, 0.1, 45.0)
+                && ((180.0 / self.ir_heading_grid_deg)
+                    - (180.0 / self.ir_heading_grid_deg).round())
+                .abs()
+                    < 1e-9;
+        rule(
+            grid_ok,
+            "ir_heading_grid_deg",
+            format!("{:?}", self.ir_heading_grid_deg),
+            "must be 0 (continuous) or a step in [0.1, 45] degrees dividing 180",
+        );
+        rule(
+            self.wheel_axis == 0.0 || within(self.wheel_axis, 1e-4, 10.0),
+            "wheel_axis",
+            format!("{:?}", self.wheel_axis),
+            "must be 0 (instantaneous turns) or a length in [0.0001, 10] metres",
+        );
+        rule(
+            within(self.goal_rotate_deg, 0.0, 179.0),
+            "goal_rotate_deg",
+            format!("{:?}", self.goal_rotate_deg),
+            "must be an angle in [0, 179] degrees",
+        );
+        rule(
+            within(self.turn_slip_deg, 0.0, 10.0),
+            "turn_slip_deg",
+            format!("{:?}", self.turn_slip_deg),
+            "must be an angle in [0, 10] degrees",
+        );
+        rule(
+            within(self.steer_tau, 0.0, 1e3),
+            "steer_tau",
+            format!("{:?}", self.steer_tau),
+            "must be a number of seconds in [0, 1000]",
+        );
+        rule(
+            within(self.start_clearance, 0.0, 1e3),
+            "start_clearance",
+            format!("{:?}", self.start_clearance),
+            "must be a length in [0, 1000] metres",
+        );
+        let sensors_ok = !self.ground_sensors.is_empty()
+            && self.ground_sensors.len() <= 16
+            && self.ground_sensors.iter().all(|o| {
+                o.iter().all(|x| x.is_finite())
+                    && (o[0] * o[0] + o[1] * o[1]).sqrt() <= self.robot_radius.abs()
+            });
+        rule(
+            sensors_ok,
+            "ground_sensors",
+            format!("{:?}", self.ground_sensors),
+            "must list 1 to 16 [x, y] offsets within the body (|offset| <= robot_radius)",
+        );
+        rule(
+            !self.sampled_control || self.sensing == SensingModel::Ir,
+            "sampled_control",
+            self.sampled_control.to_string(),
+            "is modelled for sensing \"ir\" only",
+        );
+        if self.start_placement == StartPlacement::Random
+            && self.robot_radius.is_finite()
+            && self.robot_radius > 0.0
+            && self.nest_radius > self.robot_radius
+            && self.start_clearance.is_finite()
+            && self.start_clearance >= 0.0
+        {
+            // Random sequential placement jams near 55 % of the area; below
+            // 45 % it finishes in a few attempts per robot.
+            let gap = 2.0 * self.robot_radius + self.start_clearance;
+            let room = self.nest_radius - self.robot_radius + 0.5 * gap;
+            let cap = (0.45 * room * room / (0.25 * gap * gap)).floor();
+            rule(
+                (self.n_robots as f64) <= cap,
+                "n_robots",
+                self.n_robots.to_string(),
+                &format!(
+                    "at most {cap} robots fit in the nest at the start (random placement, centre distance 2 robot_radius + start_clearance, 45 % packing)"
+                ),
+            );
+        }
+    }
+
+    /// Bounds that keep a run finite and free of zero-time loops: every
+    /// timer resolvable at the mission's end, every energy sum finite.
+    fn validate_run_bounds(&self, rule: &mut impl FnMut(bool, &str, String, &str)) {
+        const MAX_DURATION: f64 = 1e9;
+        const MIN_TIMER: f64 = 1e-6;
+        const MAX_ENERGY: f64 = 1e12;
+        const MAX_FOOD_LEVEL: f64 = 1e9;
+        let d = self.duration();
+        rule(
+            !(d > MAX_DURATION),
+            "control_period",
+            format!("{:?}", self.control_period),
+            &format!("mission_steps x control_period must be at most {MAX_DURATION} s (times must stay resolvable)"),
+        );
+        for (name, v) in [
+            ("control_period", self.control_period),
+            ("side_step_time", self.side_step_time),
+            ("deadlock_retry", self.deadlock_retry),
+        ] {
+            rule(
+                !(v < MIN_TIMER),
+                name,
+                format!("{v:?}"),
+                &format!("must be at least {MIN_TIMER} s (a shorter timer vanishes in rounding)"),
+            );
+        }
+        for (name, v) in [
+            ("deposit_time", self.deposit_time),
+            ("min_turn_interval", self.min_turn_interval),
+        ] {
+            rule(
+                v == 0.0 || !(v < MIN_TIMER),
+                name,
+                format!("{v:?}"),
+                &format!("must be 0 or at least {MIN_TIMER} s"),
+            );
+        }
+        for (name, v) in [
+            ("food_energy", self.food_energy),
+            ("robot_cost_per_step", self.robot_cost_per_step),
+            ("avoidance_cost", self.avoidance_cost),
+            ("swarm_cost_per_step", self.swarm_cost_per_step),
+        ] {
+            rule(
+                !(v.abs() > MAX_ENERGY),
+                name,
+                format!("{v:?}"),
+                &format!("must be at most {MAX_ENERGY} (the ledger's sums must stay finite)"),
+            );
+        }
+        for (name, v) in [
+            ("initial_food", self.initial_food),
+            ("desired_food", self.desired_food),
+            ("buffer_food", self.buffer_food),
+        ] {
+            rule(
+                !(v.abs() > MAX_FOOD_LEVEL),
+                name,
+                format!("{v:?}"),
+                &format!("must lie in [-{MAX_FOOD_LEVEL}, {MAX_FOOD_LEVEL}] items"),
+            );
+        }
+        for (name, v, max) in [
+            ("arena_side", self.arena_side, 1e6),
+            ("robot_speed", self.robot_speed, 1e3),
+            ("camera_range", self.camera_range, 1e6),
+        ] {
+            rule(
+                !(v > max),
+                name,
+                format!("{v:?}"),
+                &format!("must be at most {max}"),
+            );
         }
     }
 }
