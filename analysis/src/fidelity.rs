@@ -13,9 +13,9 @@
 use crate::cli::FidelityArgs;
 use crate::config_file::load_config_single;
 use crate::error::CliError;
-use crate::study::set_threads;
 use crate::output::write_output;
 use crate::stats::estimate;
+use crate::study::set_threads;
 use kernel::trace::NoTrace;
 use kernel::{Config, PolicyKind, RunOptions};
 use rayon::prelude::*;
@@ -52,20 +52,36 @@ pub const QUANTITIES: [(&str, &str, Tolerance); 11] = [
         Tolerance::Relative(0.10),
     ),
     ("trips", "trips per run", Tolerance::Relative(0.10)),
-    ("success", "share of trips that deliver", Tolerance::Relative(0.10)),
-    ("wait_share", "share of robot time in Wait", Tolerance::Relative(0.10)),
+    (
+        "success",
+        "share of trips that deliver",
+        Tolerance::Relative(0.10),
+    ),
+    (
+        "wait_share",
+        "share of robot time in Wait",
+        Tolerance::Relative(0.10),
+    ),
     (
         "rotating_share",
         "share of moving time rotating in place",
         Tolerance::Relative(0.10),
     ),
-    ("avoid_nest", "avoidances in the nest", Tolerance::Relative(0.10)),
+    (
+        "avoid_nest",
+        "avoidances in the nest",
+        Tolerance::Relative(0.10),
+    ),
     (
         "avoid_rim",
         "avoidances in the rim band (0.25 m beyond the nest)",
         Tolerance::Relative(0.10),
     ),
-    ("avoid_outside", "avoidances farther out", Tolerance::Relative(0.10)),
+    (
+        "avoid_outside",
+        "avoidances farther out",
+        Tolerance::Relative(0.10),
+    ),
 ];
 
 /// Standard errors of the difference beyond which a difference outside
@@ -148,7 +164,9 @@ pub fn load_reference(paths: &[&Path]) -> Result<Vec<Cell>, String> {
             ];
             let _ = r.seed;
             match cells.iter_mut().find(|c| {
-                c.policy == policy && c.arena_side == r.arena_side && c.camera_range == r.camera_range
+                c.policy == policy
+                    && c.arena_side == r.arena_side
+                    && c.camera_range == r.camera_range
             }) {
                 Some(c) => c.runs.push(values),
                 None => cells.push(Cell {
@@ -275,11 +293,7 @@ pub fn compare(cell: &Cell, kernel: &[Values]) -> CellReport {
 /// Runs `runs` kernel missions (seeds 1, 2, ...) of each cell, on the
 /// config whose arena side matches the cell's, with the cell's camera
 /// range, in parallel; reports in cell order.
-pub fn run_cells(
-    cells: &[Cell],
-    configs: &[Config],
-    runs: u64,
-) -> Result<Vec<CellReport>, String> {
+pub fn run_cells(cells: &[Cell], configs: &[Config], runs: u64) -> Result<Vec<CellReport>, String> {
     let mut reports = Vec::with_capacity(cells.len());
     for cell in cells {
         let base = configs

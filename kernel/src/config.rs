@@ -447,7 +447,12 @@ impl Config {
             ("deadlock_retry", self.deadlock_retry),
             ("food_energy", self.food_energy),
         ] {
-            rule(pos(v), name, format!("{v:?}"), "must be a finite number > 0");
+            rule(
+                pos(v),
+                name,
+                format!("{v:?}"),
+                "must be a finite number > 0",
+            );
         }
         for (name, v) in [
             ("sensing_gap", self.sensing_gap),

@@ -355,7 +355,10 @@ impl Sim<'_> {
                 self.count_avoidance(i, j);
             }
         }
-        let lit: Vec<f64> = hits.iter().map(|x| h + self.ring.angles[x.sensor]).collect();
+        let lit: Vec<f64> = hits
+            .iter()
+            .map(|x| h + self.ring.angles[x.sensor])
+            .collect();
         let boxed_in = self.boxed_in(i);
         let goal_directed = self.world.robots[i].state.is_goal_directed();
         let choice = if boxed_in {
@@ -623,11 +626,21 @@ impl Sim<'_> {
         let h = self.world.robots[i].body_heading(t);
         let goal = self.goal_heading(i);
         let bearing = wrap(goal - h);
-        let straight = if dash { Maneuver::Dash } else { Maneuver::Cruise };
+        let straight = if dash {
+            Maneuver::Dash
+        } else {
+            Maneuver::Cruise
+        };
         if may_turn && bearing.abs() > self.goal_rotate && self.turn_rate.is_finite() {
-            let then = if dash { AfterTurn::Dash } else { AfterTurn::Goal };
+            let then = if dash {
+                AfterTurn::Dash
+            } else {
+                AfterTurn::Goal
+            };
             self.turn(i, goal - bearing.signum() * self.goal_rotate, then);
-        } else if self.cfg.steer_tau > 0.0 && bearing.abs() > STEER_DONE && self.turn_rate.is_finite()
+        } else if self.cfg.steer_tau > 0.0
+            && bearing.abs() > STEER_DONE
+            && self.turn_rate.is_finite()
         {
             let until = crate::sim::tick_after(t, self.cfg.control_period);
             let rate = (bearing / self.cfg.steer_tau).clamp(-self.turn_rate, self.turn_rate);
@@ -708,7 +721,9 @@ impl Sim<'_> {
             // The reference shortens its last step to land on the heading
             // at a tick: the turn takes whole control steps.
             let period = self.cfg.control_period;
-            let steps = (delta.abs() / (self.turn_rate * period) - 1e-9).ceil().max(1.0);
+            let steps = (delta.abs() / (self.turn_rate * period) - 1e-9)
+                .ceil()
+                .max(1.0);
             until = (crate::sim::tick_index(t, period) + steps) * period;
             rate = delta.abs() / (until - t);
         }
@@ -806,7 +821,8 @@ impl Sim<'_> {
         }
         let state = r.state;
         let standing = !self.world.robots[other].state.is_mobile();
-        self.diag.count_avoidance(state, dist, self.world.nest_r, standing);
+        self.diag
+            .count_avoidance(state, dist, self.world.nest_r, standing);
         self.trace_event(EventKind::Avoid, Some(i), Some(other as u64));
     }
 

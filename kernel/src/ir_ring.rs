@@ -20,8 +20,8 @@
 use crate::config::Config;
 use crate::geometry::{point_segment_distance, wall_distance, Vec2, WALL_NORMALS};
 use crate::heading::{unit, wrap};
-use nalgebra::Rotation2;
 use crate::world::CONTACT_TOL;
+use nalgebra::Rotation2;
 use std::f64::consts::TAU;
 
 /// The ring's layout.
@@ -233,11 +233,19 @@ mod tests {
         let hits = r.read(p, 0.0, &[(3, Vec2::new(1.25, 1.0))], 4.0);
         let front: Vec<_> = hits.iter().filter(|h| r.is_front(h.sensor)).collect();
         assert!(!front.is_empty() && front.iter().all(|h| h.robot == Some(3)));
-        let d = front.iter().map(|h| h.distance).fold(f64::INFINITY, f64::min);
-        assert!((d - (0.25 - 0.17) / 7.5f64.to_radians().cos()).abs() < 2e-3, "{d}");
+        let d = front
+            .iter()
+            .map(|h| h.distance)
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            (d - (0.25 - 0.17) / 7.5f64.to_radians().cos()).abs() < 2e-3,
+            "{d}"
+        );
         // Facing the wall x = 0 from 0.15 m: ray tips reach 0.185 m.
         let hits = r.read(Vec2::new(0.15, 2.0), std::f64::consts::PI, &[], 4.0);
-        assert!(hits.iter().any(|h| r.is_front(h.sensor) && h.robot.is_none()));
+        assert!(hits
+            .iter()
+            .any(|h| r.is_front(h.sensor) && h.robot.is_none()));
         // Nothing within range: nothing lit.
         assert!(r.read(p, 0.0, &[(3, Vec2::new(1.3, 1.0))], 4.0).is_empty());
     }

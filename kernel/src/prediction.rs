@@ -114,20 +114,38 @@ fn rays_meet_body(ring: &Ring, cues: Cues, a: &Robot, b: &Robot, t0: f64) -> Opt
 
 /// When (from `t0`, before the turn ends at `until`) turning robot `a`'s
 /// controller acts on its front rays sweeping onto standing robot `b`.
-fn sweep_meets_body(ring: &Ring, cues: Cues, a: &Robot, b: &Robot, t0: f64, until: f64) -> Option<f64> {
+fn sweep_meets_body(
+    ring: &Ring,
+    cues: Cues,
+    a: &Robot,
+    b: &Robot,
+    t0: f64,
+    until: f64,
+) -> Option<f64> {
     let d = b.pos(t0) - a.pos(t0);
     let half = ray_disc_half_width(d.norm(), ring.s0, ring.s1, ring.body)?;
     let beta = d.y.atan2(d.x);
     let h = a.heading_at(t0);
     earliest(ring.front.iter().map(|&k| {
-        cues.when(t0, angle_span(h + ring.angles[k], a.omega, beta, half, until - t0)?)
+        cues.when(
+            t0,
+            angle_span(h + ring.angles[k], a.omega, beta, half, until - t0)?,
+        )
     }))
 }
 
 /// When robot `r`'s controller acts on its front rays meeting wall `w`:
 /// driving, the rays' reach toward the wall is fixed and the distance to it
 /// linear; turning, the rays sweep onto it.
-fn rays_meet_wall(ring: &Ring, cues: Cues, r: &Robot, watch: Watch, w: usize, side: f64, until: f64) -> Option<f64> {
+fn rays_meet_wall(
+    ring: &Ring,
+    cues: Cues,
+    r: &Robot,
+    watch: Watch,
+    w: usize,
+    side: f64,
+    until: f64,
+) -> Option<f64> {
     let n_in = Vec2::from(WALL_NORMALS[w]);
     let d = wall_distance(w, side, r.p);
     match watch {
@@ -139,7 +157,13 @@ fn rays_meet_wall(ring: &Ring, cues: Cues, r: &Robot, watch: Watch, w: usize, si
             let half = ray_wall_half_width(d, ring.s1)?;
             let beta = Ring::wall_direction(w);
             earliest(ring.front.iter().map(|&k| {
-                let span = angle_span(r.heading + ring.angles[k], r.omega, beta, half, until - r.t_ref)?;
+                let span = angle_span(
+                    r.heading + ring.angles[k],
+                    r.omega,
+                    beta,
+                    half,
+                    until - r.t_ref,
+                )?;
                 cues.when(r.t_ref, span)
             }))
         }

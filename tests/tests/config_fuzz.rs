@@ -65,10 +65,15 @@ fn loads_cleanly(text: &str) {
     match Config::from_json(text) {
         Ok(cfg) => {
             assert!(cfg.validate().is_ok());
-            assert!(cfg.start_sites().len() >= cfg.n_robots);
+            if cfg.start_placement == kernel::config::StartPlacement::Lattice {
+                assert!(cfg.start_sites().len() >= cfg.n_robots);
+            }
             if cfg.n_robots <= 1000 && cfg.n_food <= 1000 {
-                let w = kernel::world::World::new(&cfg, 1);
-                assert_eq!(w.robots.len(), cfg.n_robots);
+                // Random placement may fail (a clear error, RunError::Placement),
+                // never panic; when it succeeds every robot is placed.
+                if let Some(w) = kernel::world::World::new(&cfg, 1) {
+                    assert_eq!(w.robots.len(), cfg.n_robots);
+                }
             }
         }
         Err(e) => assert!(!e.to_string().is_empty()),
