@@ -120,6 +120,30 @@ fn paper_scenarios() -> Result<Vec<Scenario>, CliError> {
         .collect()
 }
 
+/// The idealised contact robot's worlds: the fixed-step reference models
+/// only that robot, so the speed baseline compares both integrators on it.
+const IDEAL_FIXTURES: [(&str, &str); 2] = [
+    ("ideal-L4", include_str!("../../fixtures/ideal-L4.json")),
+    ("ideal-L3", include_str!("../../fixtures/ideal-L3.json")),
+];
+
+fn ideal_plan(runs: u64) -> Result<Plan, CliError> {
+    let scenarios = IDEAL_FIXTURES
+        .iter()
+        .map(|(label, text)| {
+            let cfg = Config::from_json(text)
+                .map_err(|e| CliError::Failed(format!("built-in {label}: {e}")))?;
+            Ok(Scenario::new(label.to_string(), cfg, Vec::new()))
+        })
+        .collect::<Result<Vec<_>, CliError>>()?;
+    Ok(Plan {
+        scenarios,
+        policies: vec![PolicyKind::Rtsm, PolicyKind::Artm],
+        runs,
+        seeding: Seeding::Derived(1),
+    })
+}
+
 fn paper_plan(runs: u64) -> Result<Plan, CliError> {
     Ok(Plan {
         scenarios: paper_scenarios()?,
@@ -237,8 +261,10 @@ pub fn run(max_n: usize, paper_runs: u64, stepped_runs: u64) -> Result<BenchRepo
     let (wall, events) = serial(&plan, Integrator::Event)?;
     let events_per_s = events as f64 / wall;
 
-    eprintln!("bench: stepped reference, dt = 0.1 s ({stepped_runs} runs per cell)");
-    let small = paper_plan(stepped_runs)?;
+    eprintln!(
+        "bench: stepped reference, dt = 0.1 s ({stepped_runs} runs per cell, idealised robot)"
+    );
+    let small = ideal_plan(stepped_runs)?;
     let (event_wall_s, _) = serial(&small, Integrator::Event)?;
     let (stepped_wall_s, _) = serial(&small, Integrator::Stepped { dt: 0.1 })?;
 

@@ -79,6 +79,27 @@ impl IntegratorArgs {
             }
         }
     }
+
+    /// The integrator, checked against the configs it will run: the
+    /// fixed-step reference models the idealised contact robot only.
+    pub fn resolve_for<'a>(
+        &self,
+        configs: impl IntoIterator<Item = &'a kernel::Config>,
+    ) -> Result<kernel::Integrator, CliError> {
+        let integrator = self.resolve()?;
+        if matches!(integrator, kernel::Integrator::Stepped { .. })
+            && configs
+                .into_iter()
+                .any(|c| c.sensing != kernel::config::SensingModel::Contact)
+        {
+            return Err(CliError::Input(
+                "--integrator stepped: the fixed-step reference models the contact robot only; \
+                 the config has sensing = \"ir\" (use --set sensing=\"contact\" or fixtures/ideal-*.json)"
+                    .into(),
+            ));
+        }
+        Ok(integrator)
+    }
 }
 
 #[derive(clap::Args)]

@@ -16,7 +16,7 @@ pub fn run_one(
     let cfg = load_config_single(&args.config, &args.set)?;
     let opts = RunOptions {
         check_invariants: args.check_invariants,
-        integrator: args.integrator.resolve()?,
+        integrator: args.integrator.resolve_for([&cfg])?,
         ..RunOptions::default()
     };
     let res = kernel::run_policy(&cfg, args.policy, args.seed, sink, opts)

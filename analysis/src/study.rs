@@ -101,7 +101,9 @@ pub fn run_study(
         }
     }
     let threads = set_threads(args.threads)?;
-    let integrator = args.integrator.resolve()?;
+    let integrator = args
+        .integrator
+        .resolve_for(scenarios.iter().map(|s| &s.config))?;
     let seeding = match args.first_seed {
         Some(f) => Seeding::Consecutive(f),
         None => Seeding::Derived(args.seed),

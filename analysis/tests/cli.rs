@@ -215,13 +215,16 @@ fn stepped_integrator_runs_and_bad_steps_exit_2() {
             "stepped",
             "--config",
         ])
-        .arg(fixture("paper-L4.json"))
+        .arg(fixture("ideal-L4.json"))
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert!(v["events"].as_u64().unwrap() > 100);
+    // The stepped reference models the contact robot only: the foot-bot
+    // of paper-L4 is refused, not run wrongly.
     for bad in [
+        &["--integrator", "stepped"][..],
         &["--integrator", "stepped", "--dt", "0"][..],
         &["--integrator", "stepped", "--dt", "nan"][..],
         &["--dt", "0.1"][..],

@@ -155,14 +155,15 @@ fn bad_study_input_exits_2() {
             .unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     };
-    run(&["0/2"], &s1, "paper-L4.json");
-    run(&["1/2", "--seed", "7"], &s2, "paper-L4.json");
-    run(&["1/2"], &s3, "paper-L3.json");
+    // The idealised robot: the one the stepped reference also runs.
+    run(&["0/2"], &s1, "ideal-L4.json");
+    run(&["1/2", "--seed", "7"], &s2, "ideal-L4.json");
+    run(&["1/2"], &s3, "ideal-L3.json");
     let s4 = scratch("bad-s4.jsonl");
     run(
         &["1/2", "--integrator", "stepped", "--dt", "0.1"],
         &s4,
-        "paper-L4.json",
+        "ideal-L4.json",
     );
     let merged = scratch("bad-merge.json");
     let m = merged.to_str().unwrap();

@@ -838,6 +838,15 @@ mod tests {
     #[test]
     fn defaults_are_the_paper() {
         let c = Config::default();
+        // The paper's 4 m world with the reference's foot-bot, as shipped;
+        // the ARGoS fixtures are the same worlds (fixtures/argos/README.md).
+        let paper = |text: &str| Config::from_json(text).expect("fixture parses");
+        assert_eq!(paper(include_str!("../../fixtures/paper-L4.json")), c);
+        assert_eq!(paper(include_str!("../../fixtures/argos-L4.json")), c);
+        assert_eq!(
+            paper(include_str!("../../fixtures/paper-L3.json")),
+            paper(include_str!("../../fixtures/argos-L3.json"))
+        );
         assert_eq!(c.duration(), 1200.0);
         assert_eq!(c.n_robots, 15);
         assert!(c.validate().is_ok());

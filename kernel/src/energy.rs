@@ -99,6 +99,17 @@ impl Ledger {
         (self.energy, closed)
     }
 
+    /// The energy that has flowed through the ledger (every credit and
+    /// every cost, in absolute value): the scale of the rounding its
+    /// running sum accumulates, so the scale the identity is checked at.
+    pub fn gross_flow(&self) -> f64 {
+        self.initial.abs()
+            + self.delivered as f64 * self.food_energy
+            + self.avoidances as f64 * self.avoidance_cost
+            + self.active_time * self.robot_rate
+            + self.t * self.swarm_rate
+    }
+
     /// Energy of every item credited so far (E_T of eq. 10).
     pub fn collected(&self) -> f64 {
         self.delivered as f64 * self.food_energy

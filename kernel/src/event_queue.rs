@@ -3,7 +3,7 @@
 //!
 //! Each slot (a robot, or a global clock) holds at most one scheduled event,
 //! its earliest prediction. Simultaneous events are processed in the total
-//! order `(time, kind rank, slot id)`: physical contacts first, so that every
+//! order `(time, kind rank, actor, partner, slot id)`: physical contacts first, so that every
 //! robot sees a consistent geometry, then sensing, then timers, then
 //! decisions, then global clocks, and the end of the mission last. A
 //! prediction about another robot or a food item carries that partner's
@@ -101,6 +101,21 @@ impl Event {
         }
     }
 
+    /// The robot that acts on this event when `slot` holds it, and what
+    /// the event is about: a ray contact held in reverse is the other
+    /// robot's sight of `slot`'s. Every other event acts on its slot.
+    pub fn actor_partner(&self, slot: usize) -> (usize, usize) {
+        match *self {
+            Event::RaySees {
+                other,
+                reverse: true,
+                ..
+            } => (other, slot),
+            Event::RaySees { other, .. } => (slot, other),
+            _ => (slot, 0),
+        }
+    }
+
     /// Rank of [`Event::Decision`], the instant within a tick at which decisions are drawn.
     pub const DECISION_RANK: u8 = 16;
     /// Rank of [`Event::Poll`].
@@ -108,11 +123,45 @@ impl Event {
 }
 
 /// Position of an event in the total order.
+///
+/// The robot an event acts on (`actor`) and what it is about (`partner`)
+/// come before the slot that holds it: a ray contact between two robots
+/// can sit in either robot's slot (whichever was predicted last, which
+/// depends on how often each was re-predicted, e.g. by the grid's cell
+/// crossings), and its place in the order must not depend on which.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EventKey {
     pub t: f64,
     pub rank: u8,
+    pub actor: usize,
+    pub partner: usize,
     pub slot: usize,
+}
+
+impl EventKey {
+    /// The key of `event` held by `slot` at `t`.
+    pub fn of(t: f64, event: &Event, slot: usize) -> Self {
+        let (actor, partner) = event.actor_partner(slot);
+        EventKey {
+            t,
+            rank: event.rank(),
+            actor,
+            partner,
+            slot,
+        }
+    }
+
+    /// Where an event of `rank` that `slot`'s own robot acts on would sit
+    /// at `t` (a probe of the order, and the key of a loop's start).
+    pub fn at(t: f64, rank: u8, slot: usize) -> Self {
+        EventKey {
+            t,
+            rank,
+            actor: slot,
+            partner: 0,
+            slot,
+        }
+    }
 }
 
 impl Eq for EventKey {}
@@ -122,6 +171,8 @@ impl Ord for EventKey {
         self.t
             .total_cmp(&other.t)
             .then(self.rank.cmp(&other.rank))
+            .then(self.actor.cmp(&other.actor))
+            .then(self.partner.cmp(&other.partner))
             .then(self.slot.cmp(&other.slot))
     }
 }
@@ -149,11 +200,7 @@ impl Calendar {
     /// Replaces whatever `slot` had pending with `event` at time `t`.
     pub fn schedule(&mut self, slot: usize, t: f64, event: Event) {
         debug_assert!(t.is_finite(), "event time must be finite");
-        let key = EventKey {
-            t,
-            rank: event.rank(),
-            slot,
-        };
+        let key = EventKey::of(t, &event, slot);
         self.pending[slot] = Some(event);
         self.queue.push(slot, Reverse(key));
     }

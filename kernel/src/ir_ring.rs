@@ -237,10 +237,14 @@ mod tests {
             .iter()
             .map(|h| h.distance)
             .fold(f64::INFINITY, f64::min);
-        assert!(
-            (d - (0.25 - 0.17) / 7.5f64.to_radians().cos()).abs() < 2e-3,
-            "{d}"
-        );
+        // The ray from the sensor at 7.5 degrees, (r cos a, r sin a) along
+        // (cos a, sin a), meets the disc at (0.25, 0) of radius r where
+        // |p + t u - c| = r: t = -b - sqrt(b^2 - c'), computed by hand.
+        let (a, rr) = (7.5f64.to_radians(), 0.085);
+        let (fx, fy) = (rr * a.cos() - 0.25, rr * a.sin());
+        let b = fx * a.cos() + fy * a.sin();
+        let want = -b - (b * b - (fx * fx + fy * fy - rr * rr)).sqrt();
+        assert!((d - want).abs() < 1e-9, "{d} against {want}");
         // Facing the wall x = 0 from 0.15 m: ray tips reach 0.185 m.
         let hits = r.read(Vec2::new(0.15, 2.0), std::f64::consts::PI, &[], 4.0);
         assert!(hits

@@ -178,17 +178,29 @@ fn turn_end(r: &Robot) -> f64 {
     }
 }
 
-/// The earliest candidate so far, by (time, tie rank, partner).
-struct Earliest(Option<(f64, Event, u64)>);
+/// The earliest candidate so far, by (time, tie rank, actor, partner):
+/// the calendar's order ([`EventKey`]), with the partner standing for the
+/// slot (a wall, an item, another robot).
+struct Earliest {
+    slot: usize,
+    best: Option<(f64, Event, u64)>,
+}
 
 impl Earliest {
+    fn new(slot: usize) -> Self {
+        Earliest { slot, best: None }
+    }
+
     fn offer(&mut self, t: f64, ev: Event, partner: u64) {
-        let better = match self.0 {
+        let slot = self.slot;
+        // A reverse ray contact's actor is the other robot, not the slot's.
+        let order = |e: &Event, p: u64| (e.rank(), e.actor_partner(slot).0, p);
+        let better = match self.best {
             None => true,
-            Some((bt, be, bp)) => t < bt || (t == bt && (ev.rank(), partner) < (be.rank(), bp)),
+            Some((bt, be, bp)) => t < bt || (t == bt && order(&ev, partner) < order(&be, bp)),
         };
         if better {
-            self.0 = Some((t, ev, partner));
+            self.best = Some((t, ev, partner));
         }
     }
 }
@@ -197,7 +209,7 @@ impl Sim<'_> {
     /// Replaces robot `i`'s pending event with its earliest prediction.
     pub(crate) fn predict(&mut self, i: usize) {
         let now = self.now.t;
-        let mut best = Earliest(None);
+        let mut best = Earliest::new(i);
         let r = &self.world.robots[i];
         let v = r.v;
         let cell = self.grid.robot_cell(i);
@@ -395,7 +407,7 @@ impl Sim<'_> {
             ),
             State::Wait => {}
         }
-        self.geo[i] = best.0.map(|(t, ev, _)| (t, ev));
+        self.geo[i] = best.best.map(|(t, ev, _)| (t, ev));
         if self.world.robots[i].state == State::Wait {
             self.predict_decision(i);
         } else {
@@ -408,11 +420,7 @@ impl Sim<'_> {
     fn next_poll(&self, i: usize) -> f64 {
         let period = self.cfg.control_period;
         let k = crate::sim::tick_index(self.now.t, period);
-        let key = EventKey {
-            t: k * period,
-            rank: Event::POLL_RANK,
-            slot: i,
-        };
+        let key = EventKey::at(k * period, Event::POLL_RANK, i);
         if key > self.now {
             k * period
         } else {
@@ -442,14 +450,14 @@ impl Sim<'_> {
     }
 
     fn schedule_best(&mut self, i: usize, decision: Option<(f64, Event)>) {
-        let mut best = Earliest(None);
+        let mut best = Earliest::new(i);
         if let Some((t, ev)) = self.geo[i] {
             best.offer(t, ev, 0);
         }
         if let Some((t, ev)) = decision {
             best.offer(t, ev, 0);
         }
-        match best.0 {
+        match best.best {
             Some((te, ev, _)) => self.calendar.schedule(i, te, ev),
             None => self.calendar.cancel(i),
         }
@@ -462,11 +470,7 @@ impl Sim<'_> {
         let dt = self.cfg.control_period;
         let mut k = ((self.now.t / dt).floor() as u64).saturating_sub(1);
         loop {
-            let key = EventKey {
-                t: self.cfg.tick_time(k),
-                rank: Event::DECISION_RANK,
-                slot: i,
-            };
+            let key = EventKey::at(self.cfg.tick_time(k), Event::DECISION_RANK, i);
             if key > self.now {
                 return k;
             }

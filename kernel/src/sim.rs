@@ -124,6 +124,8 @@ pub enum RunError {
     Runaway { t: f64, events: u64 },
     #[error("could not place {0} robots in the nest at random (the nest is too full)")]
     Placement(usize),
+    #[error("the fixed-step reference models the contact robot only (sensing = \"contact\")")]
+    SteppedNeedsContact,
     #[error("zero-time loop: {count} events at t = {t} s (last: {event:?} of slot {slot})")]
     Zeno {
         t: f64,
@@ -284,11 +286,7 @@ impl<'a> Sim<'a> {
             calendar: Calendar::new(n + 3),
             policy,
             trace,
-            now: EventKey {
-                t: 0.0,
-                rank: 0,
-                slot: 0,
-            },
+            now: EventKey::at(0.0, 0, 0),
             n_wait: n,
             tick_view: TickView {
                 t: f64::NEG_INFINITY,
@@ -682,7 +680,9 @@ impl<'a> Sim<'a> {
             }
         }
         let (inc, closed) = self.ledger.identity();
-        if (inc - closed).abs() > 1e-9 * closed.abs().max(self.cfg.food_energy) {
+        // Relative to what has flowed through it: a long mission's net is
+        // a small difference of large sums.
+        if (inc - closed).abs() > 1e-9 * self.ledger.gross_flow().max(self.cfg.food_energy) {
             return Err(format!("ledger {inc} vs {closed}"));
         }
         if self.bound_violations > 0 {
@@ -832,6 +832,11 @@ pub fn run(
     trace: &mut dyn TraceSink,
     opts: RunOptions,
 ) -> Result<RunResult, RunError> {
+    if matches!(opts.integrator, Integrator::Stepped { .. })
+        && cfg.sensing != crate::config::SensingModel::Contact
+    {
+        return Err(RunError::SteppedNeedsContact);
+    }
     let mut sim = Sim::new(cfg, policy, seed, trace, opts)?;
     if let Integrator::Stepped { dt } = opts.integrator {
         sim.write_header(seed);

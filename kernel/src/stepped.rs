@@ -42,11 +42,7 @@ impl Sim<'_> {
         let mut next_window: u64 = 1;
         for s in 1..=steps {
             let t = (s as f64 * dt).min(end);
-            self.now = EventKey {
-                t,
-                rank: 0,
-                slot: 0,
-            };
+            self.now = EventKey::at(t, 0, 0);
             self.ticks.before(t, &self.ledger, &self.occupancy);
             self.ledger.advance(t);
             self.step_contacts();

@@ -374,8 +374,8 @@ fn check_ledger(
         }
         e0 + jump_sum - robot_rate * active_time - swarm_rate * t
     };
-    // Decisions, in time order, are checked against F at their instant: a
-    // robot may only leave when S = F_d - F > 0 (eqs. 6, 8) and F is not
+    // Decisions, in time order, are checked against F at their instant (as
+    // the tick began, for a sampled controller): a robot may only leave when S = F_d - F > 0 (eqs. 6, 8) and F is not
     // above the buffer.
     let mut decisions = events
         .iter()
@@ -388,7 +388,18 @@ fn check_ledger(
             if td > tk {
                 break;
             }
-            let f = energy_at(td, &mut ci, &mut ji) / cfg.food_energy;
+            let mut e = energy_at(td, &mut ci, &mut ji);
+            if cfg.sampled_control {
+                // A sampled controller reads F as the tick began: the
+                // left limit, before the tick's own deliveries and avoidances.
+                e -= jumps[..ji]
+                    .iter()
+                    .rev()
+                    .take_while(|j| j.0 == td)
+                    .map(|j| j.1)
+                    .sum::<f64>();
+            }
+            let f = e / cfg.food_energy;
             if f >= cfg.desired_food + 1e-9 || f > cfg.buffer_food + 1e-9 {
                 errs.push(format!(
                     "a robot left Wait at t = {td} with F = {f} (S <= 0 or above the buffer)"

@@ -58,10 +58,16 @@ fn traces_do_not_depend_on_the_grid() {
                 k2 > 10 && c2 > 1000,
                 "{policy} seed {seed}: {k2} cells, {c2} crossings"
             );
-            assert!(
-                one == auto,
-                "{policy} seed {seed}: traces differ with the grid"
-            );
+            if one != auto {
+                let first = String::from_utf8_lossy(&one)
+                    .lines()
+                    .zip(String::from_utf8_lossy(&auto).lines())
+                    .enumerate()
+                    .find(|(_, (a, b))| a != b)
+                    .map(|(i, (a, b))| format!("line {}:\n  one cell: {a}\n  grid:     {b}", i + 1))
+                    .unwrap_or_else(|| "one trace is a prefix of the other".into());
+                panic!("{policy} seed {seed}: traces differ with the grid at {first}");
+            }
         }
     }
 }

@@ -1,6 +1,7 @@
 //! The mean-field model against simulated ensembles (issue 5).
 //!
-//! Sample: for each fixture (paper-L4, paper-L3) and policy (RTSM, ARTM),
+//! Sample: for each fixture (ideal-L4, ideal-L3: the model is derived for
+//! the idealised contact robot; docs/model.md section 13) and policy (RTSM, ARTM),
 //! 200 kernel runs with seeds 1..=200, and 1000 samples of the model's
 //! finite-swarm version. Statistics, each computed by
 //! `model::validation::compare` exactly as `analysis meanfield` prints it:
@@ -52,7 +53,7 @@ fn cells() -> &'static [Cell] {
     static CELLS: OnceLock<Vec<Cell>> = OnceLock::new();
     CELLS.get_or_init(|| {
         let mut out = Vec::new();
-        for fixture_name in ["paper-L4", "paper-L3"] {
+        for fixture_name in ["ideal-L4", "ideal-L3"] {
             let cfg: Config = fixture(&format!("{fixture_name}.json"));
             for policy in [PolicyKind::Rtsm, PolicyKind::Artm] {
                 let comparison = compare(&cfg, policy, RUNS, FIRST_SEED, model::Options::default())
@@ -206,10 +207,10 @@ fn dephased_curves_match_the_finite_swarm() {
 #[test]
 fn v_f_inside_the_widened_interval() {
     for (fixture, policy) in [
-        ("paper-L4", PolicyKind::Rtsm),
-        ("paper-L4", PolicyKind::Artm),
-        ("paper-L3", PolicyKind::Rtsm),
-        ("paper-L3", PolicyKind::Artm),
+        ("ideal-L4", PolicyKind::Rtsm),
+        ("ideal-L4", PolicyKind::Artm),
+        ("ideal-L3", PolicyKind::Rtsm),
+        ("ideal-L3", PolicyKind::Artm),
     ] {
         let c = cell(fixture, policy);
         let [lo, hi] = c.V_f_sim.ci99;
@@ -231,7 +232,7 @@ fn assert_sign_of_difference(
     model: fn(&Comparison) -> f64,
 ) {
     let mut checked = 0;
-    for fixture in ["paper-L4", "paper-L3"] {
+    for fixture in ["ideal-L4", "ideal-L3"] {
         let (r, a) = (
             cell(fixture, PolicyKind::Rtsm),
             cell(fixture, PolicyKind::Artm),

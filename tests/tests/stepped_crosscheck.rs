@@ -2,7 +2,8 @@
 //! the exact event kernel: as the step shrinks, the stepped measures must
 //! approach the event kernel's.
 //!
-//! Method: the 4 m paper fixture, RTSM, `RUNS` = 40 runs per integrator
+//! Method: the 4 m world with the idealised contact robot (`ideal-L4`;
+//! the stepped reference does not model the IR robot), RTSM, `RUNS` = 40 runs per integrator
 //! (seeds 1..=40; the two integrators diverge at once, so the samples are
 //! treated as independent). For each measure (V_f, E_e, m_v) the statistic
 //! is
@@ -28,7 +29,7 @@ const RUNS: u64 = 40;
 const Z_AGREE: f64 = 4.0;
 
 fn measures(integrator: Integrator) -> Vec<[f64; 3]> {
-    let cfg = fixture("paper-L4.json");
+    let cfg = fixture("ideal-L4.json");
     let opts = RunOptions {
         integrator,
         ..RunOptions::default()

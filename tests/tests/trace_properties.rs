@@ -15,7 +15,9 @@ fn paper_fixtures_seeds_1_to_5_pass_every_property() {
         for policy in PolicyKind::ALL {
             for seed in 1..=5 {
                 let (res, stats) = run_and_check(&cfg, policy, seed);
-                assert!(stats.min_pair_distance >= 2.0 * cfg.robot_radius);
+                // Bodies touch (and slide) exactly at 2r, to rounding.
+                let floor = 2.0 * cfg.robot_radius - kernel::trace_check::Limits::default().length_tol;
+                assert!(stats.min_pair_distance >= floor, "{name} seed {seed}");
                 let (inc, closed) = res.ledger_identity;
                 assert!(
                     (inc - closed).abs() <= 1e-9 * closed.abs().max(cfg.food_energy),
@@ -61,6 +63,10 @@ fn world() -> impl Strategy<Value = Config> {
             let sites = c.start_sites().len().max(1);
             // fill near 1 gives crowded nests: every start site taken.
             c.n_robots = ((fill * sites as f64).ceil() as usize).clamp(1, sites);
+            // Random placement fills a nest to 45 %; fuller ones start on the lattice.
+            if c.validate().is_err() {
+                c.start_placement = kernel::config::StartPlacement::Lattice;
+            }
             c
         })
 }
@@ -84,7 +90,14 @@ proptest! {
         seed in any::<u64>(),
         policy in prop::sample::select(PolicyKind::ALL.to_vec()),
     ) {
-        let mut cfg = Config { arena_side: side, mission_steps: 6000, ..Config::default() };
+        // Every site of the start lattice taken (random placement cannot
+        // fill a nest that full).
+        let mut cfg = Config {
+            arena_side: side,
+            mission_steps: 6000,
+            start_placement: kernel::config::StartPlacement::Lattice,
+            ..Config::default()
+        };
         cfg.n_robots = cfg.start_sites().len();
         prop_assume!(cfg.validate().is_ok());
         run_and_check(&cfg, policy, seed);
