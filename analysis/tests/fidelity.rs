@@ -53,26 +53,26 @@ fn every_reference_cell_within_tolerance() {
         let rows = c["rows"].as_array().unwrap();
         assert_eq!(rows.len(), 11);
         assert_eq!(c["kernel_runs"], 100);
-        for r in rows {
-            if !r["pass"].as_bool().unwrap() {
-                failures.push(format!(
-                    "{}: {} reference {:.4} kernel {:.4} ({:+.1} %, z {:.1})",
-                    c["cell"].as_str().unwrap(),
-                    r["quantity"].as_str().unwrap(),
-                    r["reference"].as_f64().unwrap(),
-                    r["kernel"].as_f64().unwrap(),
-                    100.0 * r["relative"].as_f64().unwrap(),
-                    r["z"].as_f64().unwrap()
-                ));
-            }
+        for r in rows.iter().filter(|r| !r["pass"].as_bool().unwrap()) {
+            failures.push(format!(
+                "{}: {} reference {:.4} kernel {:.4} ({:+.1} %, z {:.1})",
+                c["cell"].as_str().unwrap(),
+                r["quantity"].as_str().unwrap(),
+                r["reference"].as_f64().unwrap(),
+                r["kernel"].as_f64().unwrap(),
+                100.0 * r["relative"].as_f64().unwrap(),
+                r["z"].as_f64().unwrap()
+            ));
         }
     }
     assert!(
-        failures.is_empty() && o.status.success(),
+        failures.is_empty(),
         "{} quantities beyond tolerance and 3 standard errors:\n{}\n{table}",
         failures.len(),
         failures.join("\n")
     );
+    // The command's own verdict is the same rule.
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
 #[test]

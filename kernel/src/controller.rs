@@ -662,6 +662,7 @@ impl Sim<'_> {
                 state,
                 Maneuver::Steer {
                     until,
+                    since: t,
                     from,
                     rate,
                     dash,

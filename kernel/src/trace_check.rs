@@ -182,7 +182,9 @@ fn check_robot(
                 ));
             }
         }
+        check_rotation(i, k, s, h, cfg, errs);
         if let Some(prev) = k.checked_sub(1).map(|j| &segs[j]) {
+            check_heading_continuity(i, prev, s, h, cfg, errs);
             if s.t0 != prev.t1 {
                 errs.push(format!(
                     "robot {i}: gap between segments at t = {}",
@@ -213,6 +215,60 @@ fn check_robot(
                 }
             }
         }
+    }
+}
+
+/// A rotating robot (trace v2) stands still and turns no faster than the
+/// wheels allow, omega = 2 v / wheel_axis (the header's `turn_rate`).
+fn check_rotation(i: usize, k: usize, s: &Segment, h: &Header, cfg: &Config, errs: &mut Vec<String>) {
+    let Some(omega) = s.omega.filter(|w| *w != 0.0) else {
+        return;
+    };
+    if Vec2::from(s.v).norm() != 0.0 {
+        errs.push(format!(
+            "robot {i} segment {k} rotates (omega = {omega}) while translating at t = {}",
+            s.t0
+        ));
+    }
+    let rate = h.turn_rate.unwrap_or(cfg.turn_rate());
+    if omega.abs() > rate * (1.0 + 1e-9) {
+        errs.push(format!(
+            "robot {i} segment {k} turns at {omega} rad/s, above the turn rate {rate}"
+        ));
+    }
+}
+
+/// Headings (trace v2) are continuous across an in-place rotation's start
+/// and end; elsewhere a heading may change between two segments only by
+/// one control step of proportional steering (a chord of the arc, at most
+/// `turn_rate x control_period`), or at once where turns are instant.
+fn check_heading_continuity(
+    i: usize,
+    prev: &Segment,
+    s: &Segment,
+    h: &Header,
+    cfg: &Config,
+    errs: &mut Vec<String>,
+) {
+    let (Some(before), Some(after)) = (prev.heading_at(prev.t1), s.heading) else {
+        return;
+    };
+    let rate = h.turn_rate.unwrap_or(cfg.turn_rate());
+    if !rate.is_finite() {
+        return;
+    }
+    let jump = crate::heading::wrap(after - before).abs();
+    let rotating = prev.omega.unwrap_or(0.0) != 0.0 || s.omega.unwrap_or(0.0) != 0.0;
+    let allowed = if rotating {
+        1e-9
+    } else {
+        rate * cfg.control_period * (1.0 + 1e-9) + 1e-9
+    };
+    if jump > allowed {
+        errs.push(format!(
+            "robot {i}'s heading jumps by {jump} rad at t = {} (allowed {allowed})",
+            s.t0
+        ));
     }
 }
 

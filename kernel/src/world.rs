@@ -159,6 +159,11 @@ pub enum Maneuver {
     /// controller steers again. `dash`: going for a reachable item, blind.
     Steer {
         until: f64,
+        /// The chord's start, when the body faced `from` (kept here, not
+        /// read from the trajectory's reference time: a chord that goes on
+        /// along the same velocity as the motion before it does not start
+        /// a new trajectory).
+        since: f64,
         from: f64,
         rate: f64,
         dash: bool,
@@ -284,7 +289,9 @@ impl Robot {
     #[inline]
     pub fn body_heading(&self, t: f64) -> f64 {
         match self.maneuver {
-            Maneuver::Steer { from, rate, .. } => from + rate * (t - self.t_ref),
+            Maneuver::Steer {
+                since, from, rate, ..
+            } => from + rate * (t - since),
             _ => self.heading_at(t),
         }
     }
