@@ -135,16 +135,29 @@ impl Cell {
 /// Reads reference CSV files into cells, in a fixed order (policy, arena
 /// side descending, camera range).
 pub fn load_reference(paths: &[&Path]) -> Result<Vec<Cell>, String> {
-    let mut cells: Vec<Cell> = Vec::new();
+    let mut sources = Vec::new();
     for path in paths {
-        let mut reader =
-            csv::Reader::from_path(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        sources.push((path.display().to_string(), text));
+    }
+    let named: Vec<(&str, &str)> = sources
+        .iter()
+        .map(|(n, t)| (n.as_str(), t.as_str()))
+        .collect();
+    parse_reference(&named)
+}
+
+/// The reference's cells from CSV texts, each named for its errors.
+pub fn parse_reference(sources: &[(&str, &str)]) -> Result<Vec<Cell>, String> {
+    let mut cells: Vec<Cell> = Vec::new();
+    for (name, text) in sources {
+        let mut reader = csv::Reader::from_reader(text.as_bytes());
         for (line, row) in reader.deserialize::<ReferenceRow>().enumerate() {
-            let r = row.map_err(|e| format!("{} row {}: {e}", path.display(), line + 2))?;
+            let r = row.map_err(|e| format!("{name} row {}: {e}", line + 2))?;
             let policy: PolicyKind = r
                 .policy
                 .parse()
-                .map_err(|e| format!("{} row {}: {e}", path.display(), line + 2))?;
+                .map_err(|e| format!("{name} row {}: {e}", line + 2))?;
             let values = [
                 r.v_f,
                 r.e_e,
@@ -185,6 +198,19 @@ pub fn load_reference(paths: &[&Path]) -> Result<Vec<Cell>, String> {
     });
     Ok(cells)
 }
+
+/// The shipped reference (`fixtures/argos/`), built into the binary for
+/// `analysis paper`'s ARGoS column.
+pub const BUILT_IN_REFERENCE: [(&str, &str); 2] = [
+    (
+        "fixtures/argos/runs-L4.csv",
+        include_str!("../../fixtures/argos/runs-L4.csv"),
+    ),
+    (
+        "fixtures/argos/runs-more.csv",
+        include_str!("../../fixtures/argos/runs-more.csv"),
+    ),
+];
 
 /// The same quantities from one kernel run.
 pub fn kernel_values(res: &kernel::RunResult) -> Values {

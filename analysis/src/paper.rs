@@ -1,9 +1,12 @@
 //! The paper's Section 4: its published numbers, its fixtures, and its
 //! claims (RTSM better than ARTM on V_f, E_e and m_v in both arenas),
-//! judged against a replication at p < 0.01.
+//! judged against a replication at p < 0.01, with the ARGoS physics
+//! reference (`fixtures/argos/`) beside both where it ran the same world.
 
 use crate::cli::StudyArgs;
 use crate::error::CliError;
+use crate::fidelity::{parse_reference, Cell, BUILT_IN_REFERENCE};
+use crate::stats::{estimate, welch};
 use crate::replicate::Scenario;
 use crate::report::Report;
 use kernel::Config;
@@ -36,12 +39,48 @@ fn published(config: &str, policy: &str, metric: &str) -> Option<f64> {
         })
 }
 
-/// The side-by-side table and the verdict on each claim.
+/// The ARGoS reference's runs for a result, where it has that cell: the
+/// result's config is a built-in paper fixture, unchanged (same hash, no
+/// overrides), and the reference ran its arena side and camera range.
+fn reference_runs<'a>(
+    report: &Report,
+    reference: &'a [Cell],
+    config: &str,
+    policy: &str,
+) -> Option<&'a Cell> {
+    let (_, text) = FIXTURES.iter().find(|(label, _)| *label == config)?;
+    let cfg = Config::from_json(text).ok()?;
+    let info = report.manifest.configs.iter().find(|c| c.label == config)?;
+    if !info.overrides.is_empty() || info.hash != cfg.hash() {
+        return None;
+    }
+    reference.iter().find(|c| {
+        c.policy.name() == policy
+            && c.arena_side == cfg.arena_side
+            && c.camera_range == cfg.camera_range
+    })
+}
+
+/// A measure's column in the reference's runs (V_f, E_e, m_v).
+fn reference_column(cell: &Cell, metric: &str) -> Vec<f64> {
+    let k = match metric {
+        "V_f" => 0,
+        "E_e" => 1,
+        _ => 2,
+    };
+    cell.runs.iter().map(|v| v[k]).collect()
+}
+
+/// The side-by-side table (the paper, the ARGoS reference where it has
+/// the cell, this kernel) and the verdict on each claim, in the kernel's
+/// runs and in the reference's.
 pub fn table(report: &Report) -> String {
+    let reference = parse_reference(&BUILT_IN_REFERENCE).unwrap_or_default();
     let mut out = String::from(
-        "arena  policy measure     paper       ours [95% CI]                    paper in CI\n",
+        "arena  policy measure     paper    ARGoS [95% CI]                 ours [95% CI]                    paper in CI\n",
     );
     for c in &report.results {
+        let cell = reference_runs(report, &reference, &c.config, &c.policy);
         for metric in ["V_f", "E_e", "m_v"] {
             let Some(paper) = published(&c.config, &c.policy, metric) else {
                 continue;
@@ -50,8 +89,20 @@ pub fn table(report: &Report) -> String {
             let scale = if metric == "E_e" { 100.0 } else { 1.0 };
             let unit = if metric == "E_e" { " %" } else { "" };
             let inside = paper >= i.ci95[0] && paper <= i.ci95[1];
+            let argos = match cell {
+                Some(cell) => {
+                    let e = estimate(&reference_column(cell, metric));
+                    format!(
+                        "{:>8.4} [{:.4}, {:.4}]{unit}",
+                        e.mean * scale,
+                        e.ci95.0 * scale,
+                        e.ci95.1 * scale
+                    )
+                }
+                None => "-".into(),
+            };
             out.push_str(&format!(
-                "{:<6} {:<6} {:<7}{:>11.4}{unit:<2} {:>10.4} [{:.4}, {:.4}]{unit:<4} {}\n",
+                "{:<6} {:<6} {:<7}{:>9.4}{unit:<2} {argos:<30} {:>8.4} [{:.4}, {:.4}]{unit:<4} {}\n",
                 format!("{} m", c.arena_side),
                 c.policy,
                 metric,
@@ -83,22 +134,49 @@ pub fn table(report: &Report) -> String {
         };
         let scale = if cmp.metric == "E_e" { 100.0 } else { 1.0 };
         let (r, a) = (mean("rtsm") * scale, mean("artm") * scale);
-        let better = if cmp.metric == "E_e" { r > a } else { r < a };
-        let holds = better && cmp.p_value < ALPHA;
+        let holds = |r: f64, a: f64, p: f64| {
+            let better = if cmp.metric == "E_e" { r > a } else { r < a };
+            if better && p < ALPHA {
+                "HOLDS"
+            } else {
+                "does not hold"
+            }
+        };
         let claim = match cmp.metric.as_str() {
             "V_f" => "RTSM keeps F closer to F_d (lower V_f)",
             "E_e" => "RTSM is more energy efficient (higher E_e)",
             _ => "RTSM avoids less (lower m_v)",
         };
         out.push_str(&format!(
-            "{:<9} {:<44} RTSM {:.4} vs ARTM {:.4}, p = {}: {}\n",
+            "{:<9} {:<44} ours: RTSM {:.4} vs ARTM {:.4}, p = {}: {}\n",
             cmp.config,
             claim,
             r,
             a,
             crate::stats::fmt_p(cmp.p_value),
-            if holds { "HOLDS" } else { "does not hold" }
+            holds(r, a, cmp.p_value)
         ));
+        let cells = (
+            reference_runs(report, &reference, &cmp.config, "rtsm"),
+            reference_runs(report, &reference, &cmp.config, "artm"),
+        );
+        if let (Some(rc), Some(ac)) = cells {
+            let (rx, ax) = (
+                reference_column(rc, &cmp.metric),
+                reference_column(ac, &cmp.metric),
+            );
+            let (p, _) = welch(&rx, &ax);
+            let (rm, am) = (estimate(&rx).mean * scale, estimate(&ax).mean * scale);
+            out.push_str(&format!(
+                "{:<9} {:<44} ARGoS: RTSM {:.4} vs ARTM {:.4}, p = {}: {}\n",
+                "",
+                "",
+                rm,
+                am,
+                crate::stats::fmt_p(p),
+                holds(rm, am, p)
+            ));
+        }
     }
     out
 }
