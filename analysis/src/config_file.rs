@@ -63,12 +63,36 @@ fn parse_sets(sets: &[String]) -> Result<Vec<(String, Vec<String>)>, CliError> {
             let (key, values) = kv
                 .split_once('=')
                 .ok_or_else(|| CliError::Input(format!("--set {kv}: expected key=value")))?;
-            Ok((
-                key.to_string(),
-                values.split(',').map(str::to_string).collect(),
-            ))
+            Ok((key.to_string(), split_values(values)))
         })
         .collect()
+}
+
+/// Splits a sweep's values at its top-level commas: a JSON array, object
+/// or string value keeps its own commas (`ground_sensors=[[0,0]]`).
+fn split_values(values: &str) -> Vec<String> {
+    let (mut out, mut cur) = (Vec::new(), String::new());
+    let (mut depth, mut in_string, mut escaped) = (0i32, false, false);
+    for ch in values.chars() {
+        if in_string {
+            in_string = !(ch == '"' && !escaped);
+            escaped = ch == '\\' && !escaped;
+        } else {
+            match ch {
+                '"' => in_string = true,
+                '[' | '{' => depth += 1,
+                ']' | '}' => depth -= 1,
+                ',' if depth == 0 => {
+                    out.push(std::mem::take(&mut cur));
+                    continue;
+                }
+                _ => {}
+            }
+        }
+        cur.push(ch);
+    }
+    out.push(cur);
+    out
 }
 
 /// Expands `--set` overrides (each `key=v1,v2,...`) into the grid of
@@ -114,4 +138,18 @@ pub fn scenarios_from_files(paths: &[PathBuf], sets: &[String]) -> Result<Vec<Sc
         ));
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::split_values;
+
+    #[test]
+    fn sweep_values_split_at_top_level_commas_only() {
+        assert_eq!(split_values("0.1,0.2"), ["0.1", "0.2"]);
+        assert_eq!(split_values("[[0.0,0.0]]"), ["[[0.0,0.0]]"]);
+        assert_eq!(split_values("[1,2],[3]"), ["[1,2]", "[3]"]);
+        assert_eq!(split_values("\"a,b\",\"c\""), ["\"a,b\"", "\"c\""]);
+        assert_eq!(split_values("{\"theta\":1,\"x\":2}"), ["{\"theta\":1,\"x\":2}"]);
+    }
 }

@@ -725,10 +725,22 @@ impl Config {
             format!("{:?}", self.ground_sensors),
             "must list 1 to 16 [x, y] offsets within the body (|offset| <= robot_radius)",
         );
+        // The IR robot is the reference's 10 Hz controller: acting on its
+        // rays between ticks would let a grazing ray re-trigger it without
+        // end (a run that spins, measured), so it is sampled or refused.
         rule(
-            !self.sampled_control || self.sensing == SensingModel::Ir,
+            self.sampled_control == (self.sensing == SensingModel::Ir),
             "sampled_control",
             self.sampled_control.to_string(),
+            "must be true for sensing \"ir\" (the 10 Hz controller) and false for \"contact\"",
+        );
+        // Giving up a capture when the item leaves the camera is the
+        // reference controller's rule; the contact robot, which sees and
+        // loses an item at the same instant at the range's edge, would loop.
+        rule(
+            !self.capture_gives_up || self.sensing == SensingModel::Ir,
+            "capture_gives_up",
+            self.capture_gives_up.to_string(),
             "is modelled for sensing \"ir\" only",
         );
         if self.start_placement == StartPlacement::Random
