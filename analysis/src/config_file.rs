@@ -75,7 +75,7 @@ fn split_values(values: &str) -> Vec<String> {
     let (mut depth, mut in_string, mut escaped) = (0i32, false, false);
     for ch in values.chars() {
         if in_string {
-            in_string = !(ch == '"' && !escaped);
+            in_string = ch != '"' || escaped;
             escaped = ch == '\\' && !escaped;
         } else {
             match ch {
@@ -150,6 +150,9 @@ mod tests {
         assert_eq!(split_values("[[0.0,0.0]]"), ["[[0.0,0.0]]"]);
         assert_eq!(split_values("[1,2],[3]"), ["[1,2]", "[3]"]);
         assert_eq!(split_values("\"a,b\",\"c\""), ["\"a,b\"", "\"c\""]);
-        assert_eq!(split_values("{\"theta\":1,\"x\":2}"), ["{\"theta\":1,\"x\":2}"]);
+        assert_eq!(
+            split_values("{\"theta\":1,\"x\":2}"),
+            ["{\"theta\":1,\"x\":2}"]
+        );
     }
 }

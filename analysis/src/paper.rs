@@ -6,9 +6,9 @@
 use crate::cli::StudyArgs;
 use crate::error::CliError;
 use crate::fidelity::{parse_reference, Cell, BUILT_IN_REFERENCE};
-use crate::stats::{estimate, welch};
 use crate::replicate::Scenario;
 use crate::report::Report;
+use crate::stats::{estimate, welch};
 use kernel::Config;
 
 /// The fixtures, compiled in so `analysis paper` runs from any directory.

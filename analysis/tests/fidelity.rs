@@ -83,7 +83,12 @@ fn the_idealised_robot_fails_the_reference() {
         &["--camera", "0.5", "--set", "camera_range=0.5"],
         &json,
     );
-    assert_eq!(o.status.code(), Some(1), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     let cells = cells(&json);
     assert_eq!(cells.len(), 4);
     for c in cells.iter().filter(|c| c["arena_side"] == 4.0) {

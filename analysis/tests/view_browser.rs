@@ -77,7 +77,7 @@ impl Trace {
             exponent: vec![None; n],
             theta0: vec![None; n],
             theta_changes: Vec::new(),
-            header,
+            header: *header,
         };
         for r in &records {
             match r {

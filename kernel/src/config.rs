@@ -775,7 +775,7 @@ impl Config {
         const MAX_FOOD_LEVEL: f64 = 1e9;
         let d = self.duration();
         rule(
-            !(d > MAX_DURATION),
+            d.partial_cmp(&MAX_DURATION) != Some(std::cmp::Ordering::Greater),
             "control_period",
             format!("{:?}", self.control_period),
             &format!("mission_steps x control_period must be at most {MAX_DURATION} s (times must stay resolvable)"),
@@ -786,7 +786,7 @@ impl Config {
             ("deadlock_retry", self.deadlock_retry),
         ] {
             rule(
-                !(v < MIN_TIMER),
+                v.partial_cmp(&MIN_TIMER) != Some(std::cmp::Ordering::Less),
                 name,
                 format!("{v:?}"),
                 &format!("must be at least {MIN_TIMER} s (a shorter timer vanishes in rounding)"),
@@ -797,7 +797,7 @@ impl Config {
             ("min_turn_interval", self.min_turn_interval),
         ] {
             rule(
-                v == 0.0 || !(v < MIN_TIMER),
+                v == 0.0 || v.partial_cmp(&MIN_TIMER) != Some(std::cmp::Ordering::Less),
                 name,
                 format!("{v:?}"),
                 &format!("must be 0 or at least {MIN_TIMER} s"),
@@ -810,7 +810,7 @@ impl Config {
             ("swarm_cost_per_step", self.swarm_cost_per_step),
         ] {
             rule(
-                !(v.abs() > MAX_ENERGY),
+                v.abs().partial_cmp(&MAX_ENERGY) != Some(std::cmp::Ordering::Greater),
                 name,
                 format!("{v:?}"),
                 &format!("must be at most {MAX_ENERGY} (the ledger's sums must stay finite)"),
@@ -822,7 +822,7 @@ impl Config {
             ("buffer_food", self.buffer_food),
         ] {
             rule(
-                !(v.abs() > MAX_FOOD_LEVEL),
+                v.abs().partial_cmp(&MAX_FOOD_LEVEL) != Some(std::cmp::Ordering::Greater),
                 name,
                 format!("{v:?}"),
                 &format!("must lie in [-{MAX_FOOD_LEVEL}, {MAX_FOOD_LEVEL}] items"),
@@ -834,7 +834,7 @@ impl Config {
             ("camera_range", self.camera_range, 1e6),
         ] {
             rule(
-                !(v > max),
+                v.partial_cmp(&max) != Some(std::cmp::Ordering::Greater),
                 name,
                 format!("{v:?}"),
                 &format!("must be at most {max}"),

@@ -358,7 +358,7 @@ impl<'a> Sim<'a> {
     pub(crate) fn write_header(&mut self, seed: u64) {
         if self.trace.enabled() {
             let c = self.cfg;
-            self.trace.write(&Record::Header(Header {
+            self.trace.write(&Record::Header(Box::new(Header {
                 version: VERSION,
                 arena_side: c.arena_side,
                 robot_radius: c.robot_radius,
@@ -384,7 +384,7 @@ impl<'a> Sim<'a> {
                 turn_rate: c.turn_rate().is_finite().then(|| c.turn_rate()),
                 camera_range: Some(c.camera_range),
                 manifest: None,
-            }));
+            })));
             for (i, r) in self.world.robots.iter().enumerate() {
                 self.trace.write(&Record::Robot(RobotRecord {
                     robot: i,
@@ -792,7 +792,7 @@ const TICK_SLACK: f64 = 1e-6;
 /// tick is that tick).
 pub fn tick_index(t: f64, period: f64) -> f64 {
     let x = t / period;
-    if !(x < 4.5e15) {
+    if x.partial_cmp(&4.5e15) != Some(std::cmp::Ordering::Less) {
         // Beyond 2^52 ticks (or infinite): no tick structure left.
         return x;
     }

@@ -192,7 +192,8 @@ pub struct Summary {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "lowercase")]
 pub enum Record {
-    Header(Header),
+    /// Boxed: a header is large and comes once per trace.
+    Header(Box<Header>),
     Segment(Segment),
     Food(FoodRecord),
     Event(EventRecord),
@@ -269,10 +270,10 @@ impl<W: Write> TraceSink for JsonLines<W> {
         let stamped;
         let record = match (record, &self.manifest) {
             (Record::Header(h), Some(m)) => {
-                stamped = Record::Header(Header {
+                stamped = Record::Header(Box::new(Header {
                     manifest: Some(m.clone()),
-                    ..h.clone()
-                });
+                    ..(**h).clone()
+                }));
                 &stamped
             }
             _ => record,

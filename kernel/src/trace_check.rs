@@ -60,7 +60,7 @@ pub fn check(records: &[Record], cfg: &Config, limits: Limits) -> Result<Stats, 
         ..Stats::default()
     };
     let header = match records.first() {
-        Some(Record::Header(h)) => h.clone(),
+        Some(Record::Header(h)) => (**h).clone(),
         _ => return Err(vec!["first record is not a header".into()]),
     };
     let summary = match records.last() {
@@ -220,7 +220,14 @@ fn check_robot(
 
 /// A rotating robot (trace v2) stands still and turns no faster than the
 /// wheels allow, omega = 2 v / wheel_axis (the header's `turn_rate`).
-fn check_rotation(i: usize, k: usize, s: &Segment, h: &Header, cfg: &Config, errs: &mut Vec<String>) {
+fn check_rotation(
+    i: usize,
+    k: usize,
+    s: &Segment,
+    h: &Header,
+    cfg: &Config,
+    errs: &mut Vec<String>,
+) {
     let Some(omega) = s.omega.filter(|w| *w != 0.0) else {
         return;
     };

@@ -16,7 +16,8 @@ fn paper_fixtures_seeds_1_to_5_pass_every_property() {
             for seed in 1..=5 {
                 let (res, stats) = run_and_check(&cfg, policy, seed);
                 // Bodies touch (and slide) exactly at 2r, to rounding.
-                let floor = 2.0 * cfg.robot_radius - kernel::trace_check::Limits::default().length_tol;
+                let floor =
+                    2.0 * cfg.robot_radius - kernel::trace_check::Limits::default().length_tol;
                 assert!(stats.min_pair_distance >= floor, "{name} seed {seed}");
                 let (inc, closed) = res.ledger_identity;
                 assert!(

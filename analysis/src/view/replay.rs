@@ -198,7 +198,7 @@ pub fn build(
     fallback_ledger: impl FnOnce() -> Ledger,
 ) -> Result<Replay, String> {
     let header = match records.first() {
-        Some(Record::Header(h)) => h.clone(),
+        Some(Record::Header(h)) => (**h).clone(),
         _ => return Err("not a trace: the first line is not a header".into()),
     };
     if !READABLE_VERSIONS.contains(&header.version) {
