@@ -246,7 +246,7 @@ fn check_rotation(
 }
 
 /// Headings (trace v2) are continuous across an in-place rotation's start
-/// and end; elsewhere a heading may change between two segments only by
+/// and end (of a rotation that lasts); elsewhere a heading may change between two segments only by
 /// one control step of proportional steering (a chord of the arc, at most
 /// `turn_rate x control_period`), or at once where turns are instant.
 fn check_heading_continuity(
@@ -265,7 +265,9 @@ fn check_heading_continuity(
         return;
     }
     let jump = crate::heading::wrap(after - before).abs();
-    let rotating = prev.omega.unwrap_or(0.0) != 0.0 || s.omega.unwrap_or(0.0) != 0.0;
+    // A rotation abandoned at the instant it began (zero length) turned nothing.
+    let turns = |x: &Segment| x.omega.unwrap_or(0.0) != 0.0 && x.t1 > x.t0;
+    let rotating = turns(prev) || turns(s);
     let allowed = if rotating {
         1e-9
     } else {
