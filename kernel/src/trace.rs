@@ -67,6 +67,21 @@ pub struct LedgerParams {
     pub avoidance_cost: f64,
 }
 
+impl From<&crate::config::Config> for LedgerParams {
+    fn from(c: &crate::config::Config) -> Self {
+        LedgerParams {
+            control_period: c.control_period,
+            food_energy: c.food_energy,
+            initial_food: c.initial_food,
+            desired_food: c.desired_food,
+            buffer_food: c.buffer_food,
+            robot_cost_per_step: c.robot_cost_per_step,
+            swarm_cost_per_step: c.swarm_cost_per_step,
+            avoidance_cost: c.avoidance_cost,
+        }
+    }
+}
+
 /// The build that wrote a trace.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

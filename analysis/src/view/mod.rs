@@ -121,16 +121,7 @@ fn parse_trace(text: &str) -> Result<Vec<Record>, String> {
 }
 
 fn ledger_of(c: &Config) -> LedgerParams {
-    LedgerParams {
-        control_period: c.control_period,
-        food_energy: c.food_energy,
-        initial_food: c.initial_food,
-        desired_food: c.desired_food,
-        buffer_food: c.buffer_food,
-        robot_cost_per_step: c.robot_cost_per_step,
-        swarm_cost_per_step: c.swarm_cost_per_step,
-        avoidance_cost: c.avoidance_cost,
-    }
+    LedgerParams::from(c)
 }
 
 fn paper_defaults() -> Config {
