@@ -143,13 +143,23 @@ impl Sim<'_> {
         }
     }
 
-    /// Side-step end, retry, T2, deposit end: due at or before this step.
+    /// Turn end, side-step (and steering chord) end, retry, T2, deposit
+    /// end: due at or before this step.
     fn step_timers(&mut self, t: f64) {
         let due = |at: f64| at <= t + TIME_EPS;
         for i in 0..self.world.robots.len() {
             let r = &self.world.robots[i];
             match r.maneuver {
-                Maneuver::SideStep { until } if due(until) => self.fire(i, Event::SideStepEnd),
+                Maneuver::SideStep { until }
+                | Maneuver::Steer { until, .. }
+                | Maneuver::Slide { until }
+                    if due(until) =>
+                {
+                    self.fire(i, Event::SideStepEnd)
+                }
+                // An in-place turn ends at the first step at or after its
+                // end (the robot then faces its target, a step late at most).
+                Maneuver::Turn { until, .. } if due(until) => self.fire(i, Event::TurnEnd),
                 Maneuver::Stalled { until } if due(until) => self.fire(i, Event::Retry),
                 _ => {}
             }

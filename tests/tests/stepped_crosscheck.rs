@@ -29,14 +29,17 @@ const RUNS: u64 = 40;
 const Z_AGREE: f64 = 4.0;
 
 fn measures(integrator: Integrator) -> Vec<[f64; 3]> {
-    let cfg = fixture("ideal-L4.json");
+    measures_of(&fixture("ideal-L4.json"), integrator)
+}
+
+fn measures_of(cfg: &kernel::Config, integrator: Integrator) -> Vec<[f64; 3]> {
     let opts = RunOptions {
         integrator,
         ..RunOptions::default()
     };
     (1..=RUNS)
         .map(|seed| {
-            let s = kernel::run_policy(&cfg, PolicyKind::Rtsm, seed, &mut NoTrace, opts)
+            let s = kernel::run_policy(cfg, PolicyKind::Rtsm, seed, &mut NoTrace, opts)
                 .unwrap_or_else(|e| panic!("seed {seed}: {e}"))
                 .summary;
             [s.v_f, s.e_e, s.m_v]
@@ -78,5 +81,24 @@ fn stepped_measures_approach_the_event_kernel_as_dt_shrinks() {
     assert!(
         z_coarse.iter().any(|&z| z > Z_AGREE),
         "dt = 1 s is indistinguishable from the event kernel (no power): z = {z_coarse:?}"
+    );
+}
+
+/// The same agreement with in-place rotation (the contact robot turning at
+/// the foot-bot's 1.43 rad/s, `wheel_axis` = 0.14 m): the stepped
+/// reference ends a turn at the first step past its end.
+#[test]
+fn stepped_turns_agree_with_the_event_kernel_at_a_fine_step() {
+    let cfg = kernel::Config {
+        wheel_axis: 0.14,
+        ..fixture("ideal-L4.json")
+    };
+    let event = measures_of(&cfg, Integrator::Event);
+    let fine = measures_of(&cfg, Integrator::Stepped { dt: 0.01 });
+    let z = z_scores(&fine, &event);
+    eprintln!("rotating robot, z (V_f, E_e, m_v) at dt = 0.01: {z:?}");
+    assert!(
+        z.iter().all(|&z| z < Z_AGREE),
+        "dt = 0.01 s disagrees with the event kernel for a turning robot: z = {z:?}"
     );
 }
