@@ -200,4 +200,44 @@ fn checker_catches_corrupted_traces() {
         },
         "avoid events",
     );
+    // Version 2: a rotation that lasts, given a velocity; one at twice
+    // the wheels' rate; one whose heading no longer meets its neighbours'.
+    let lasting_turn = |recs: &Vec<Record>| -> usize {
+        recs.iter()
+            .position(|x| {
+                matches!(x, Record::Segment(s)
+                    if s.omega.unwrap_or(0.0) != 0.0 && s.t1 > s.t0 + 0.05)
+            })
+            .expect("the foot-bot turns in place")
+    };
+    fails(
+        "a rotating robot that moves",
+        &|r| {
+            let k = lasting_turn(r);
+            if let Record::Segment(s) = &mut r[k] {
+                s.v = [0.01, 0.0];
+            }
+        },
+        "while translating",
+    );
+    fails(
+        "a rotation too fast",
+        &|r| {
+            let k = lasting_turn(r);
+            if let Record::Segment(s) = &mut r[k] {
+                s.omega = s.omega.map(|w| w.signum() * 2.0 * cfg.turn_rate());
+            }
+        },
+        "above the turn rate",
+    );
+    fails(
+        "a heading that jumps at a rotation's end",
+        &|r| {
+            let k = lasting_turn(r);
+            if let Record::Segment(s) = &mut r[k] {
+                s.heading = s.heading.map(|h| h + 0.05);
+            }
+        },
+        "heading jumps",
+    );
 }
