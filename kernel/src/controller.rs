@@ -43,7 +43,7 @@ use std::f64::consts::FRAC_PI_4;
 /// Bearing below which a steering robot is taken to face its goal and
 /// drives straight at it (0.01 rad, 0.6 degrees: the last steering step's
 /// chord would turn it by less than this).
-const STEER_DONE: f64 = 0.01;
+pub(crate) const STEER_DONE: f64 = 0.01;
 
 /// What a robot's motion is: a translation, a rotation in place, or neither.
 #[derive(Clone, Copy, Debug, PartialEq)]

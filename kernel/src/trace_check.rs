@@ -248,7 +248,8 @@ fn check_rotation(
 /// Headings (trace v2) are continuous across an in-place rotation's start
 /// and end (of a rotation that lasts); elsewhere a heading may change between two segments only by
 /// one control step of proportional steering (a chord of the arc, at most
-/// `turn_rate x control_period`), or at once where turns are instant.
+/// `turn_rate x control_period`, plus the last bearing below which the
+/// robot aims straight at its goal), or at once where turns are instant.
 fn check_heading_continuity(
     i: usize,
     prev: &Segment,
@@ -271,7 +272,9 @@ fn check_heading_continuity(
     let allowed = if rotating {
         1e-9
     } else {
-        rate * cfg.control_period * (1.0 + 1e-9) + 1e-9
+        // One chord's turn, then at most the last bearing below which the
+        // robot aims straight at its goal (`controller::STEER_DONE`).
+        rate * cfg.control_period * (1.0 + 1e-9) + crate::controller::STEER_DONE + 1e-9
     };
     if jump > allowed {
         errs.push(format!(
