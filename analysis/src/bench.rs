@@ -10,7 +10,8 @@
 
 use crate::error::CliError;
 use crate::output::write_output;
-use crate::replicate::{Plan, Scenario, Seeding};
+use crate::paper::built_in_scenarios;
+use crate::replicate::{Plan, Seeding};
 use kernel::trace::NoTrace;
 use kernel::{Config, Integrator, PolicyKind, RunOptions};
 use serde::{Deserialize, Serialize};
@@ -109,17 +110,6 @@ pub struct ModelSolve {
     pub ms: f64,
 }
 
-fn paper_scenarios() -> Result<Vec<Scenario>, CliError> {
-    crate::paper::FIXTURES
-        .iter()
-        .map(|(label, text)| {
-            let cfg = Config::from_json(text)
-                .map_err(|e| CliError::Failed(format!("built-in {label}: {e}")))?;
-            Ok(Scenario::new(label.to_string(), cfg, Vec::new()))
-        })
-        .collect()
-}
-
 /// The idealised contact robot's worlds: the fixed-step reference models
 /// only that robot, so the speed baseline compares both integrators on it.
 const IDEAL_FIXTURES: [(&str, &str); 2] = [
@@ -127,26 +117,10 @@ const IDEAL_FIXTURES: [(&str, &str); 2] = [
     ("ideal-L3", include_str!("../../fixtures/ideal-L3.json")),
 ];
 
-fn ideal_plan(runs: u64) -> Result<Plan, CliError> {
-    let scenarios = IDEAL_FIXTURES
-        .iter()
-        .map(|(label, text)| {
-            let cfg = Config::from_json(text)
-                .map_err(|e| CliError::Failed(format!("built-in {label}: {e}")))?;
-            Ok(Scenario::new(label.to_string(), cfg, Vec::new()))
-        })
-        .collect::<Result<Vec<_>, CliError>>()?;
+/// RTSM and ARTM on built-in `fixtures`, `runs` per cell, derived seeds.
+fn plan_of(fixtures: &[(&str, &str)], runs: u64) -> Result<Plan, CliError> {
     Ok(Plan {
-        scenarios,
-        policies: vec![PolicyKind::Rtsm, PolicyKind::Artm],
-        runs,
-        seeding: Seeding::Derived(1),
-    })
-}
-
-fn paper_plan(runs: u64) -> Result<Plan, CliError> {
-    Ok(Plan {
-        scenarios: paper_scenarios()?,
+        scenarios: built_in_scenarios(fixtures)?,
         policies: vec![PolicyKind::Rtsm, PolicyKind::Artm],
         runs,
         seeding: Seeding::Derived(1),
@@ -250,7 +224,7 @@ fn run_point(n: usize, steps: u64) -> Result<ScalingPoint, CliError> {
 pub fn run(max_n: usize, paper_runs: u64, stepped_runs: u64) -> Result<BenchReport, CliError> {
     let threads = rayon::current_num_threads();
     eprintln!("bench: paper plan ({paper_runs} runs per cell, {threads} threads)");
-    let plan = paper_plan(paper_runs)?;
+    let plan = plan_of(&crate::paper::FIXTURES, paper_runs)?;
     let jobs = plan.jobs(None);
     let start = Instant::now();
     crate::replicate::execute(&plan, &jobs, RunOptions::default(), &|_| Ok(()))
@@ -264,13 +238,13 @@ pub fn run(max_n: usize, paper_runs: u64, stepped_runs: u64) -> Result<BenchRepo
     eprintln!(
         "bench: stepped reference, dt = 0.1 s ({stepped_runs} runs per cell, idealised robot)"
     );
-    let small = ideal_plan(stepped_runs)?;
+    let small = plan_of(&IDEAL_FIXTURES, stepped_runs)?;
     let (event_wall_s, _) = serial(&small, Integrator::Event)?;
     let (stepped_wall_s, _) = serial(&small, Integrator::Stepped { dt: 0.1 })?;
 
     eprintln!("bench: mean-field model solves");
     let mut model_solve_ms = Vec::new();
-    for sc in paper_scenarios()? {
+    for sc in built_in_scenarios(&crate::paper::FIXTURES)? {
         for policy in [PolicyKind::Rtsm, PolicyKind::Artm] {
             let (_, ms) =
                 crate::meanfield::timed_solve(&sc.config, policy, model::Options::default());

@@ -44,20 +44,20 @@ fn published(config: &str, policy: &str, metric: &str) -> Option<f64> {
 /// overrides), and the reference ran its arena side and camera range.
 fn reference_runs<'a>(
     report: &Report,
+    built_in: &[Scenario],
     reference: &'a [Cell],
     config: &str,
     policy: &str,
 ) -> Option<&'a Cell> {
-    let (_, text) = FIXTURES.iter().find(|(label, _)| *label == config)?;
-    let cfg = Config::from_json(text).ok()?;
+    let sc = built_in.iter().find(|sc| sc.label == config)?;
     let info = report.manifest.configs.iter().find(|c| c.label == config)?;
-    if !info.overrides.is_empty() || info.hash != cfg.hash() {
+    if !info.overrides.is_empty() || info.hash != sc.hash {
         return None;
     }
     reference.iter().find(|c| {
         c.policy.name() == policy
-            && c.arena_side == cfg.arena_side
-            && c.camera_range == cfg.camera_range
+            && c.arena_side == sc.config.arena_side
+            && c.camera_range == sc.config.camera_range
     })
 }
 
@@ -76,11 +76,12 @@ fn reference_column(cell: &Cell, metric: &str) -> Vec<f64> {
 /// runs and in the reference's.
 pub fn table(report: &Report) -> String {
     let reference = parse_reference(&BUILT_IN_REFERENCE).unwrap_or_default();
+    let built_in = built_in_scenarios(&FIXTURES).unwrap_or_default();
     let mut out = String::from(
         "arena  policy measure     paper    ARGoS [95% CI]                 ours [95% CI]                    paper in CI\n",
     );
     for c in &report.results {
-        let cell = reference_runs(report, &reference, &c.config, &c.policy);
+        let cell = reference_runs(report, &built_in, &reference, &c.config, &c.policy);
         for metric in ["V_f", "E_e", "m_v"] {
             let Some(paper) = published(&c.config, &c.policy, metric) else {
                 continue;
@@ -157,8 +158,8 @@ pub fn table(report: &Report) -> String {
             holds(r, a, cmp.p_value)
         ));
         let cells = (
-            reference_runs(report, &reference, &cmp.config, "rtsm"),
-            reference_runs(report, &reference, &cmp.config, "artm"),
+            reference_runs(report, &built_in, &reference, &cmp.config, "rtsm"),
+            reference_runs(report, &built_in, &reference, &cmp.config, "artm"),
         );
         if let (Some(rc), Some(ac)) = cells {
             let (rx, ax) = (
@@ -184,11 +185,17 @@ pub fn table(report: &Report) -> String {
 /// The `paper` command: the study over both built-in fixtures, reported
 /// with the paper's numbers beside ours.
 pub fn command(study: &StudyArgs) -> Result<(), CliError> {
-    let mut scenarios = Vec::new();
-    for (label, text) in FIXTURES {
-        let cfg = Config::from_json(text)
-            .map_err(|e| CliError::Failed(format!("built-in {label}: {e}")))?;
-        scenarios.push(Scenario::new(label.to_string(), cfg, Vec::new()));
-    }
-    crate::study::report_study(scenarios, study, true)
+    crate::study::report_study(built_in_scenarios(&FIXTURES)?, study, true)
+}
+
+/// Built-in fixtures `(label, JSON)` as scenarios with no overrides.
+pub fn built_in_scenarios(fixtures: &[(&str, &str)]) -> Result<Vec<Scenario>, CliError> {
+    fixtures
+        .iter()
+        .map(|(label, text)| {
+            let cfg = Config::from_json(text)
+                .map_err(|e| CliError::Failed(format!("built-in {label}: {e}")))?;
+            Ok(Scenario::new(label.to_string(), cfg, Vec::new()))
+        })
+        .collect()
 }

@@ -50,11 +50,12 @@ pub fn command(args: &ViewArgs) -> Result<(), CliError> {
             };
             let fallback = || match config {
                 Some((path, cfg)) => Ledger {
-                    params: ledger_of(&cfg),
+                    params: LedgerParams::from(&cfg),
                     source: format!("--config {} (the trace has none)", path.display()),
                 },
                 None => Ledger {
-                    params: ledger_of(&paper_defaults()),
+                    // Config::default() is fixtures/paper-L4.json (a kernel unit test).
+                    params: LedgerParams::from(&Config::default()),
                     source: "paper defaults, fixtures/paper-L4.json (the trace has none)".into(),
                 },
             };
@@ -118,15 +119,6 @@ fn parse_trace(text: &str) -> Result<Vec<Record>, String> {
         return Err("empty: not a trace".into());
     }
     Ok(records)
-}
-
-fn ledger_of(c: &Config) -> LedgerParams {
-    LedgerParams::from(c)
-}
-
-fn paper_defaults() -> Config {
-    let (_, text) = crate::paper::FIXTURES[0];
-    Config::from_json(text).expect("the built-in paper-L4 fixture is valid")
 }
 
 /// The page: the template with the style, the data and the script inlined.
