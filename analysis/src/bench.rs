@@ -3,10 +3,14 @@
 //! `replicate::execute`, single runs through `kernel::run_policy`.
 //!
 //! What it owns: the scaled scenarios (docs/model.md section 12), the
-//! measurements, and their report. Each point of the scaling series runs
-//! in a fresh child process (this binary re-invoked with the hidden
-//! `bench-point` subcommand) so that its peak resident memory (`VmHWM` of
-//! /proc/self/status) belongs to that point alone.
+//! measurements, the targets of issue 14 and their report. Each point of
+//! the scaling series runs in a fresh child process (this binary
+//! re-invoked with the hidden `bench-point` subcommand) so that its peak
+//! resident memory (`VmHWM` of /proc/self/status) belongs to that point
+//! alone. A point is run twice in its process, for the start-up
+//! (`WARMUP_STEPS`) and for the whole mission: the difference is the cost
+//! per event in the steady state, with the start-up (every robot in the
+//! nest at t = 0) left out; both are reported.
 
 use crate::error::CliError;
 use crate::output::write_output;
@@ -24,8 +28,9 @@ pub fn command(
     max_n: usize,
     paper_runs: u64,
     stepped_runs: u64,
+    quiet: bool,
 ) -> Result<(), CliError> {
-    let report = run(max_n, paper_runs, stepped_runs)?;
+    let report = run(max_n, paper_runs, stepped_runs, quiet)?;
     print!("{}", table(&report));
     if let Some(path) = json {
         let text = serde_json::to_string_pretty(&report).expect("serialises") + "\n";
@@ -38,14 +43,24 @@ pub fn command(
 pub const SCALING_N: [usize; 5] = [15, 150, 1_500, 15_000, 150_000];
 
 /// Mission length (control steps) of a scaling point: the paper's 1200 s
-/// up to 1,500 robots, shorter above so the whole bench takes minutes.
+/// up to 1,500 robots, shorter above so the whole bench takes minutes,
+/// but at least three times the start-up.
 pub fn scaling_mission_steps(n: usize) -> u64 {
     match n {
         0..=1_500 => 12_000,
         1_501..=15_000 => 3_000,
-        _ => 600,
+        _ => 1_800,
     }
 }
+
+/// The start-up a scaling point measures apart: the first 60 s (all robots
+/// leave the nest within T1 of each other, the densest the swarm gets).
+pub const WARMUP_STEPS: u64 = 600;
+
+/// The stepped-versus-event comparison at 1,500 robots: one run each, the
+/// idealised robot at the paper's density, 300 s.
+const STEPPED_N: usize = 1_500;
+const STEPPED_N_STEPS: u64 = 3_000;
 
 /// The paper's 4 m scenario scaled to `n` robots at the paper's density:
 /// side L sqrt(n/15), food 25 n/15, nest radius scaled with the side (so
@@ -73,11 +88,24 @@ pub struct ScalingPoint {
     pub n_robots: usize,
     pub mission_s: f64,
     pub events: u64,
-    /// Bookkeeping entries popped besides events (cell crossings, rejected
-    /// decision candidates).
+    /// Bookkeeping entries popped besides events: cell crossings, rejected
+    /// decision candidates and stale predictions (each also below).
     pub bookkeeping: u64,
+    pub cell_crossings: u64,
+    pub rejected: u64,
+    pub stale: u64,
+    /// Rejected decision candidates per applied event.
+    pub rejected_per_event: f64,
     pub wall_s: f64,
+    /// Whole mission: wall time (bookkeeping included) per applied event.
     pub ns_per_event: f64,
+    /// The start-up measured apart: its length, events and wall time.
+    pub warmup_s: f64,
+    pub warmup_events: u64,
+    pub warmup_wall_s: f64,
+    /// After the start-up: extra wall time per extra applied event of the
+    /// whole mission over the start-up alone (bookkeeping included).
+    pub steady_ns_per_event: f64,
     pub peak_rss_bytes: u64,
     pub rss_per_robot_bytes: f64,
     pub grid_cells: usize,
@@ -86,6 +114,8 @@ pub struct ScalingPoint {
 /// The whole benchmark.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct BenchReport {
+    /// Every target of issue 14, judged.
+    pub targets: Vec<Target>,
     pub threads: usize,
     /// Wall time of the `paper` plan (2 arenas x rtsm, artm x 100 runs).
     pub paper_wall_s: f64,
@@ -93,13 +123,101 @@ pub struct BenchReport {
     pub events_per_s: f64,
     pub ns_per_event: f64,
     pub scaling: Vec<ScalingPoint>,
-    /// Stepped (dt = 0.1 s) wall over event-driven wall, same runs, one core.
+    /// Stepped (dt = 0.1 s) wall over event-driven wall, same runs, one
+    /// core, at the paper's 15 robots (the idealised robot: the stepped
+    /// reference models only it).
     pub stepped_ratio: f64,
     pub stepped_runs: usize,
     pub stepped_wall_s: f64,
     pub event_wall_s: f64,
+    /// The same at 1,500 robots (one 300 s run each, both on the grid).
+    pub stepped_ratio_1500: f64,
+    pub stepped_wall_s_1500: f64,
+    pub event_wall_s_1500: f64,
     /// The mean-field model's solve time per (arena, policy), median of 7.
     pub model_solve_ms: Vec<ModelSolve>,
+}
+
+/// One target of issue 14: what is measured, the bound, and whether the
+/// measurement meets it.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Target {
+    pub name: String,
+    /// `<=` or `>=`.
+    pub sense: String,
+    pub bound: f64,
+    /// `None`: not measured in this run (e.g. `--max-n` left the point out).
+    pub measured: Option<f64>,
+    pub met: Option<bool>,
+}
+
+impl Target {
+    fn at_most(name: &str, bound: f64, measured: Option<f64>) -> Self {
+        Target {
+            name: name.into(),
+            sense: "<=".into(),
+            bound,
+            measured,
+            met: measured.map(|m| m <= bound),
+        }
+    }
+
+    fn at_least(name: &str, bound: f64, measured: Option<f64>) -> Self {
+        Target {
+            name: name.into(),
+            sense: ">=".into(),
+            bound,
+            measured,
+            met: measured.map(|m| m >= bound),
+        }
+    }
+}
+
+/// The targets of issue 14 for a report's measurements. Costs per event
+/// are judged after the start-up (`steady_ns_per_event`); the whole-run
+/// figures are in the scaling table beside them.
+fn targets(r: &BenchReport) -> Vec<Target> {
+    let at = |n: usize| r.scaling.iter().find(|p| p.n_robots == n);
+    let ns = |n: usize| at(n).map(|p| p.steady_ns_per_event);
+    let mut t = vec![
+        Target::at_most("ns_per_event N=15", 500.0, ns(15)),
+        Target::at_most("ns_per_event N=1500", 500.0, ns(1_500)),
+        Target::at_most("ns_per_event N=15000", 1_000.0, ns(15_000)),
+        Target::at_most("ns_per_event N=150000", 1_000.0, ns(150_000)),
+        Target::at_most(
+            "ns_per_event N=150000 / N=1500",
+            2.0,
+            ns(150_000).zip(ns(1_500)).map(|(a, b)| a / b),
+        ),
+    ];
+    for &n in &SCALING_N {
+        t.push(Target::at_most(
+            &format!("rejected_per_event N={n}"),
+            1.0,
+            at(n).map(|p| p.rejected_per_event),
+        ));
+    }
+    t.push(Target::at_least(
+        "stepped_ratio N=15",
+        5.0,
+        Some(r.stepped_ratio),
+    ));
+    t.push(Target::at_least(
+        "stepped_ratio N=1500",
+        10.0,
+        (r.stepped_ratio_1500 > 0.0).then_some(r.stepped_ratio_1500),
+    ));
+    t.push(Target::at_most(
+        "B_per_robot N=150000",
+        2_048.0,
+        at(150_000).map(|p| p.rss_per_robot_bytes),
+    ));
+    t.push(Target::at_most(
+        "paper_wall_s (400 runs)",
+        0.5,
+        Some(r.paper_wall_s),
+    ));
+    t
 }
 
 /// One mean-field solve time.
@@ -160,7 +278,7 @@ pub fn peak_rss() -> Option<u64> {
 }
 
 /// The hidden `bench-point` subcommand: one scaled RTSM run, seed 1,
-/// printed as one JSON line.
+/// printed as one JSON line; the start-up is run first on its own.
 pub fn point(n: usize, mission_steps: u64) -> Result<(), CliError> {
     if n == 0 {
         return Err(CliError::Input("--n: must be at least 1".into()));
@@ -169,30 +287,45 @@ pub fn point(n: usize, mission_steps: u64) -> Result<(), CliError> {
     let cfg = scaled_config(&base, n, mission_steps);
     cfg.validate()
         .map_err(|e| CliError::Input(format!("scaled config for n = {n}: {e}")))?;
-    let start = Instant::now();
-    let res = kernel::run_policy(
-        &cfg,
-        PolicyKind::Rtsm,
-        1,
-        &mut NoTrace,
-        RunOptions::default(),
-    )
-    .map_err(|e| CliError::Failed(e.to_string()))?;
-    let wall = start.elapsed().as_secs_f64();
+    let warmup_steps = WARMUP_STEPS.min(mission_steps);
+    let warmup = timed_run(&scaled_config(&base, n, warmup_steps), Integrator::Event)?;
+    let (wall, res) = timed_run(&cfg, Integrator::Event)?;
     let rss = peak_rss().unwrap_or(0);
+    let events = res.summary.events;
+    let steady_events = events.saturating_sub(warmup.1.summary.events).max(1);
     let p = ScalingPoint {
         n_robots: n,
         mission_s: cfg.duration(),
-        events: res.summary.events,
+        events,
         bookkeeping: res.cell_crossings + res.rejected_candidates + res.stale_events,
+        cell_crossings: res.cell_crossings,
+        rejected: res.rejected_candidates,
+        stale: res.stale_events,
+        rejected_per_event: res.rejected_candidates as f64 / events.max(1) as f64,
         wall_s: wall,
-        ns_per_event: wall * 1e9 / res.summary.events.max(1) as f64,
+        ns_per_event: wall * 1e9 / events.max(1) as f64,
+        warmup_s: warmup_steps as f64 * cfg.control_period,
+        warmup_events: warmup.1.summary.events,
+        warmup_wall_s: warmup.0,
+        steady_ns_per_event: (wall - warmup.0).max(0.0) * 1e9 / steady_events as f64,
         peak_rss_bytes: rss,
         rss_per_robot_bytes: rss as f64 / n as f64,
         grid_cells: res.grid_cells,
     };
     println!("{}", serde_json::to_string(&p).expect("serialises"));
     Ok(())
+}
+
+/// One RTSM run of `cfg`, seed 1, with `integrator`: wall seconds and result.
+fn timed_run(cfg: &Config, integrator: Integrator) -> Result<(f64, kernel::RunResult), CliError> {
+    let opts = RunOptions {
+        integrator,
+        ..RunOptions::default()
+    };
+    let start = Instant::now();
+    let res = kernel::run_policy(cfg, PolicyKind::Rtsm, 1, &mut NoTrace, opts)
+        .map_err(|e| CliError::Failed(e.to_string()))?;
+    Ok((start.elapsed().as_secs_f64(), res))
 }
 
 fn run_point(n: usize, steps: u64) -> Result<ScalingPoint, CliError> {
@@ -221,9 +354,18 @@ fn run_point(n: usize, steps: u64) -> Result<ScalingPoint, CliError> {
 /// Runs the benchmark. `max_n` caps the scaling series (for quick checks);
 /// `paper_runs` is the runs per cell of the paper plan (100 for the real
 /// figure) and `stepped_runs` per cell of the stepped comparison.
-pub fn run(max_n: usize, paper_runs: u64, stepped_runs: u64) -> Result<BenchReport, CliError> {
+pub fn run(
+    max_n: usize,
+    paper_runs: u64,
+    stepped_runs: u64,
+    quiet: bool,
+) -> Result<BenchReport, CliError> {
     let threads = rayon::current_num_threads();
-    eprintln!("bench: paper plan ({paper_runs} runs per cell, {threads} threads)");
+    let points: Vec<usize> = SCALING_N.iter().copied().filter(|&n| n <= max_n).collect();
+    let pb = crate::progress::stages(5 + points.len() as u64, quiet);
+    pb.set_message(format!(
+        "paper plan ({paper_runs} runs per cell, {threads} threads)"
+    ));
     let plan = plan_of(&crate::paper::FIXTURES, paper_runs)?;
     let jobs = plan.jobs(None);
     let start = Instant::now();
@@ -231,18 +373,29 @@ pub fn run(max_n: usize, paper_runs: u64, stepped_runs: u64) -> Result<BenchRepo
         .map_err(CliError::Failed)?;
     let paper_wall_s = start.elapsed().as_secs_f64();
 
-    eprintln!("bench: one core, paper scale");
+    pb.inc(1);
+    pb.set_message("one core, paper scale");
     let (wall, events) = serial(&plan, Integrator::Event)?;
     let events_per_s = events as f64 / wall;
 
-    eprintln!(
-        "bench: stepped reference, dt = 0.1 s ({stepped_runs} runs per cell, idealised robot)"
-    );
+    pb.inc(1);
+    pb.set_message(format!(
+        "stepped reference, dt = 0.1 s ({stepped_runs} runs per cell, idealised robot)"
+    ));
     let small = plan_of(&IDEAL_FIXTURES, stepped_runs)?;
     let (event_wall_s, _) = serial(&small, Integrator::Event)?;
     let (stepped_wall_s, _) = serial(&small, Integrator::Stepped { dt: 0.1 })?;
 
-    eprintln!("bench: mean-field model solves");
+    pb.inc(1);
+    pb.set_message(format!("stepped reference, dt = 0.1 s, N = {STEPPED_N}"));
+    let ideal = Config::from_json(IDEAL_FIXTURES[0].1)
+        .map_err(|e| CliError::Failed(format!("{}: {e}", IDEAL_FIXTURES[0].0)))?;
+    let big = scaled_config(&ideal, STEPPED_N, STEPPED_N_STEPS);
+    let (event_wall_s_1500, _) = timed_run(&big, Integrator::Event)?;
+    let (stepped_wall_s_1500, _) = timed_run(&big, Integrator::Stepped { dt: 0.1 })?;
+
+    pb.inc(1);
+    pb.set_message("mean-field model solves");
     let mut model_solve_ms = Vec::new();
     for sc in built_in_scenarios(&crate::paper::FIXTURES)? {
         for policy in [PolicyKind::Rtsm, PolicyKind::Artm] {
@@ -257,11 +410,14 @@ pub fn run(max_n: usize, paper_runs: u64, stepped_runs: u64) -> Result<BenchRepo
     }
 
     let mut scaling = Vec::new();
-    for &n in SCALING_N.iter().filter(|&&n| n <= max_n) {
-        eprintln!("bench: scaling point N = {n}");
+    for &n in &points {
+        pb.inc(1);
+        pb.set_message(format!("scaling point N = {n}"));
         scaling.push(run_point(n, scaling_mission_steps(n))?);
     }
-    Ok(BenchReport {
+    pb.finish_and_clear();
+    let mut report = BenchReport {
+        targets: Vec::new(),
         threads,
         paper_wall_s,
         events_per_s,
@@ -271,31 +427,36 @@ pub fn run(max_n: usize, paper_runs: u64, stepped_runs: u64) -> Result<BenchRepo
         stepped_runs: small.jobs(None).len(),
         stepped_wall_s,
         event_wall_s,
+        stepped_ratio_1500: stepped_wall_s_1500 / event_wall_s_1500,
+        stepped_wall_s_1500,
+        event_wall_s_1500,
         model_solve_ms,
-    })
+    };
+    report.targets = targets(&report);
+    Ok(report)
 }
 
-/// The human-readable report, with each target of issue 7 judged.
+/// The human-readable report: the measurements, then every target of
+/// issue 14 judged.
 pub fn table(r: &BenchReport) -> String {
     let mut s = String::new();
-    let verdict = |ok: bool| if ok { "met" } else { "NOT met" };
     s.push_str(&format!(
-        "paper replication (400 runs, {} threads): {:.3} s wall   [target < 2 s: {}]\n",
-        r.threads,
-        r.paper_wall_s,
-        verdict(r.paper_wall_s < 2.0)
+        "paper replication (400 runs, {} threads): {:.3} s wall\n",
+        r.threads, r.paper_wall_s
     ));
     s.push_str(&format!(
         "paper scale, one core: {:.0} events/s, {:.0} ns/event\n",
         r.events_per_s, r.ns_per_event
     ));
     s.push_str(&format!(
-        "stepped reference dt = 0.1 s, {} runs, one core: stepped {:.3} s, event {:.3} s, ratio {:.1}x   [target >= 10x: {}]\n\n",
+        "stepped reference dt = 0.1 s, idealised robot, one core: N = 15 ({} runs) stepped {:.3} s, event {:.3} s, ratio {:.1}x; N = {STEPPED_N} (one 300 s run) stepped {:.3} s, event {:.3} s, ratio {:.1}x\n\n",
         r.stepped_runs,
         r.stepped_wall_s,
         r.event_wall_s,
         r.stepped_ratio,
-        verdict(r.stepped_ratio >= 10.0)
+        r.stepped_wall_s_1500,
+        r.event_wall_s_1500,
+        r.stepped_ratio_1500,
     ));
     for m in &r.model_solve_ms {
         s.push_str(&format!(
@@ -304,43 +465,34 @@ pub fn table(r: &BenchReport) -> String {
         ));
     }
     s.push('\n');
-    s.push_str("scaling (RTSM, seed 1, paper density, fresh process per point)\n");
-    s.push_str("       N  mission_s      events  bookkeeping    wall_s  ns/event  events/s   peak_rss_MB  B/robot  cells/side\n");
+    s.push_str("scaling (RTSM, seed 1, paper density, fresh process per point; ns/event: wall, bookkeeping included, per applied event; steady: after the first 60 s)\n");
+    s.push_str("       N  mission_s      events  bookkeeping  rejected/ev    wall_s  ns/event  steady_ns/ev  startup_ns/ev   peak_rss_MB  B/robot  cells/side\n");
     for p in &r.scaling {
         s.push_str(&format!(
-            "{:>8} {:>10.0} {:>11} {:>12} {:>9.3} {:>9.0} {:>9.0} {:>13.1} {:>8.0} {:>11}\n",
+            "{:>8} {:>10.0} {:>11} {:>12} {:>12.2} {:>9.3} {:>9.0} {:>13.0} {:>14.0} {:>13.1} {:>8.0} {:>11}\n",
             p.n_robots,
             p.mission_s,
             p.events,
             p.bookkeeping,
+            p.rejected_per_event,
             p.wall_s,
             p.ns_per_event,
-            p.events as f64 / p.wall_s,
+            p.steady_ns_per_event,
+            p.warmup_wall_s * 1e9 / p.warmup_events.max(1) as f64,
             p.peak_rss_bytes as f64 / 1e6,
             p.rss_per_robot_bytes,
             p.grid_cells
         ));
     }
-    let at = |n: usize| r.scaling.iter().find(|p| p.n_robots == n);
-    if let Some(p) = at(15_000) {
-        let eps = p.events as f64 / p.wall_s;
+    s.push_str("\ntargets (issue 14)\n");
+    for t in &r.targets {
+        let (measured, verdict) = match (t.measured, t.met) {
+            (Some(m), Some(ok)) => (format!("{m:.3}"), if ok { "met" } else { "NOT met" }),
+            _ => ("-".to_string(), "not measured"),
+        };
         s.push_str(&format!(
-            "\nN = 15,000: {eps:.0} events/s on one core   [target >= 1,000,000: {}]\n",
-            verdict(eps >= 1e6)
-        ));
-    }
-    if let (Some(a), Some(b)) = (at(1_500), at(150_000)) {
-        let ratio = b.ns_per_event / a.ns_per_event;
-        s.push_str(&format!(
-            "ns/event N = 150,000 over N = 1,500: {ratio:.2}   [target <= 2: {}]\n",
-            verdict(ratio <= 2.0)
-        ));
-    }
-    if let Some(b) = at(150_000) {
-        s.push_str(&format!(
-            "memory at N = 150,000: {:.0} B/robot (peak RSS / N)   [target <= 2048: {}]\n",
-            b.rss_per_robot_bytes,
-            verdict(b.rss_per_robot_bytes <= 2048.0)
+            "  {:<34} {:>12}   [target {} {}: {}]\n",
+            t.name, measured, t.sense, t.bound, verdict
         ));
     }
     s

@@ -234,6 +234,9 @@ pub struct MeanfieldArgs {
     /// Write the curves and errors as JSON here (`-` for stdout).
     #[arg(long)]
     pub json: Option<PathBuf>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 fn parse_shard(s: &str) -> Result<(u64, u64), String> {
@@ -352,6 +355,9 @@ enum Command {
         /// Runs per (arena, policy) of the stepped-versus-event comparison.
         #[arg(long, default_value_t = 25, value_parser = clap::value_parser!(u64).range(1..))]
         stepped_runs: u64,
+        /// No progress display.
+        #[arg(long)]
+        quiet: bool,
     },
     /// One scaling point of `bench`, in its own process (internal).
     #[command(hide = true)]
@@ -428,7 +434,8 @@ pub fn main() -> Result<(), CliError> {
             max_n,
             paper_runs,
             stepped_runs,
-        } => crate::bench::command(json.as_deref(), max_n, paper_runs, stepped_runs),
+            quiet,
+        } => crate::bench::command(json.as_deref(), max_n, paper_runs, stepped_runs, quiet),
         Command::BenchPoint { n, mission_steps } => crate::bench::point(n, mission_steps),
         Command::Meanfield { args } => crate::meanfield::command(&args),
         Command::Replicate { config, set, study } => crate::study::replicate(&config, &set, &study),

@@ -16,6 +16,7 @@ mod merge;
 mod output;
 mod paper;
 mod plot;
+mod progress;
 mod replicate;
 mod report;
 mod run;

@@ -42,10 +42,21 @@ pub fn run(
     runs: usize,
     first_seed: u64,
     opts: Options,
+    quiet: bool,
 ) -> Result<(Comparison, f64), CliError> {
     let (solution, ms) = timed_solve(cfg, policy, opts);
-    let comparison = compare_solution(cfg, policy, &solution, runs, first_seed, opts.stride)
-        .map_err(|e| CliError::Failed(e.to_string()))?;
+    let pb = crate::progress::runs(runs as u64, quiet);
+    let comparison = compare_solution(
+        cfg,
+        policy,
+        &solution,
+        runs,
+        first_seed,
+        opts.stride,
+        &|| pb.inc(1),
+    )
+    .map_err(|e| CliError::Failed(e.to_string()))?;
+    pb.finish_and_clear();
     Ok((comparison, ms))
 }
 
@@ -148,7 +159,14 @@ pub fn command(args: &MeanfieldArgs) -> Result<(), CliError> {
         food_spread: args.food_spread,
     };
     crate::study::set_threads(args.threads)?;
-    let (comparison, ms) = run(&cfg, args.policy, args.runs as usize, args.first_seed, opts)?;
+    let (comparison, ms) = run(
+        &cfg,
+        args.policy,
+        args.runs as usize,
+        args.first_seed,
+        opts,
+        args.quiet,
+    )?;
     let label = args
         .config
         .file_stem()

@@ -32,21 +32,6 @@ pub fn set_threads(threads: Option<usize>) -> Result<usize, CliError> {
     }
 }
 
-fn progress_bar(total: u64, quiet: bool) -> indicatif::ProgressBar {
-    use std::io::IsTerminal;
-    if quiet || !std::io::stderr().is_terminal() {
-        return indicatif::ProgressBar::hidden();
-    }
-    let pb = indicatif::ProgressBar::new(total);
-    pb.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{bar:40} {pos}/{len} runs, {elapsed} ({eta} left)",
-        )
-        .expect("valid template"),
-    );
-    pb
-}
-
 /// One line of a shard file.
 #[derive(serde::Serialize, serde::Deserialize)]
 #[serde(tag = "type", rename_all = "lowercase")]
@@ -158,7 +143,7 @@ pub fn run_study(
             );
         }
     }
-    let pb = progress_bar(jobs.len() as u64, args.quiet);
+    let pb = crate::progress::runs(jobs.len() as u64, args.quiet);
     let start = Instant::now();
     let opts = RunOptions {
         series: series || args.csv.is_some(),

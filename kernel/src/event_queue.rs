@@ -9,8 +9,8 @@
 //! prediction about another robot or a food item carries that partner's
 //! epoch (or item id); when popped stale it is re-predicted, never applied.
 
-use priority_queue::PriorityQueue;
-use std::cmp::{Ordering, Reverse};
+use crate::indexed_heap::IndexedHeap;
+use std::cmp::Ordering;
 
 /// What a scheduled event is. The declaration order is the tie rank.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -183,16 +183,35 @@ impl PartialOrd for EventKey {
     }
 }
 
+impl EventKey {
+    /// The key as integers that compare as the key does: the time's bits
+    /// in `f64::total_cmp` order, then rank, actor, partner and slot packed
+    /// below one another. The calendar's heap compares these (two integer
+    /// comparisons instead of a float and four fields).
+    fn packed(&self) -> (u64, u128) {
+        let b = self.t.to_bits();
+        let time = if b >> 63 == 1 { !b } else { b | 1 << 63 };
+        let id = |x: usize| x as u32 as u128;
+        let tail = (self.rank as u128) << 96
+            | id(self.actor) << 64
+            | id(self.partner) << 32
+            | id(self.slot);
+        (time, tail)
+    }
+}
+
 /// One pending event per slot, ordered by [`EventKey`].
 pub struct Calendar {
-    queue: PriorityQueue<usize, Reverse<EventKey>>,
-    pending: Vec<Option<Event>>,
+    queue: IndexedHeap<(u64, u128)>,
+    pending: Vec<Option<(EventKey, Event)>>,
 }
 
 impl Calendar {
     pub fn new(slots: usize) -> Self {
+        // The heap refuses 2^32 - 1 slots or more, so every id fits the
+        // 32 bits `EventKey::packed` gives it.
         Self {
-            queue: PriorityQueue::with_capacity(slots),
+            queue: IndexedHeap::new(slots),
             pending: vec![None; slots],
         }
     }
@@ -201,28 +220,26 @@ impl Calendar {
     pub fn schedule(&mut self, slot: usize, t: f64, event: Event) {
         debug_assert!(t.is_finite(), "event time must be finite");
         let key = EventKey::of(t, &event, slot);
-        self.pending[slot] = Some(event);
-        self.queue.push(slot, Reverse(key));
+        self.pending[slot] = Some((key, event));
+        self.queue.set(slot, key.packed());
     }
 
     /// Removes `slot`'s pending event, if any.
     pub fn cancel(&mut self, slot: usize) {
         self.pending[slot] = None;
-        self.queue.remove(&slot);
+        self.queue.remove(slot);
     }
 
     /// The earliest event, removed from the calendar.
     pub fn pop(&mut self) -> Option<(EventKey, Event)> {
-        let (slot, Reverse(key)) = self.queue.pop()?;
-        let event = self.pending[slot].take().expect("queued slot has an event");
-        Some((key, event))
+        let (slot, _) = self.queue.pop()?;
+        let pending = self.pending[slot].take();
+        Some(pending.expect("queued slot has an event"))
     }
 
     /// What `slot` has pending.
     pub fn pending(&self, slot: usize) -> Option<(f64, Event)> {
-        let ev = self.pending[slot]?;
-        let Reverse(key) = self.queue.get_priority(&slot)?;
-        Some((key.t, ev))
+        self.pending[slot].map(|(key, ev)| (key.t, ev))
     }
 }
 
@@ -246,6 +263,32 @@ mod tests {
         );
         let order: Vec<usize> = std::iter::from_fn(|| c.pop().map(|(k, _)| k.slot)).collect();
         assert_eq!(order, vec![1, 2, 3, 0]);
+    }
+
+    /// The packed key the heap compares orders exactly as `EventKey`'s
+    /// `Ord` does, negative and zero times included.
+    #[test]
+    fn packed_keys_order_as_keys() {
+        let times = [-2.5, -0.0, 0.0, 1e-300, 0.1, 0.1 + 1e-17, 3.0, 1e9];
+        let mut keys = Vec::new();
+        for &t in &times {
+            for (rank, actor, partner, slot) in
+                [(0, 0, 0, 0), (9, 3, 7, 7), (9, 7, 3, 3), (16, 2, 0, 2)]
+            {
+                keys.push(EventKey {
+                    t,
+                    rank,
+                    actor,
+                    partner,
+                    slot,
+                });
+            }
+        }
+        for a in &keys {
+            for b in &keys {
+                assert_eq!(a.cmp(b), a.packed().cmp(&b.packed()), "{a:?} {b:?}");
+            }
+        }
     }
 
     #[test]

@@ -147,6 +147,7 @@ impl Span {
 }
 
 /// When `p + v t` lies in the disc of `radius` about `c`.
+#[inline]
 pub fn disc_span(p: Vec2, v: Vec2, c: Vec2, radius: f64) -> Option<Span> {
     let d = p - c;
     let cc = d.norm_squared() - radius * radius;
@@ -175,6 +176,7 @@ pub fn disc_span(p: Vec2, v: Vec2, c: Vec2, radius: f64) -> Option<Span> {
 }
 
 /// When `x0 + rate t` lies in `[min, max]`.
+#[inline]
 fn linear_span(x0: f64, rate: f64, min: f64, max: f64) -> Option<Span> {
     if rate == 0.0 {
         return (x0 >= min && x0 <= max).then_some(Span {
@@ -195,6 +197,7 @@ pub fn below_span(x0: f64, rate: f64, limit: f64) -> Option<Span> {
 /// segment `[a, b]` (inside the capsule about it): an IR ray meets a body.
 /// The capsule is convex, so a line meets it in one interval, the hull of
 /// where it meets the two end discs and the slab between them.
+#[inline]
 pub fn capsule_span(q: Vec2, w: Vec2, a: Vec2, b: Vec2, radius: f64) -> Option<Span> {
     let ends = Span::hull(disc_span(q, w, a, radius), disc_span(q, w, b, radius));
     let ab = b - a;

@@ -258,8 +258,10 @@ impl FreeSet {
 pub struct ReferenceGrid {
     /// K: grid headings per half turn.
     k: i64,
-    /// For each sensor, which grid headings (index `k + K`) it forbids.
-    forbidden: Vec<Vec<bool>>,
+    /// For each sensor, which grid headings (index `k + K`) it forbids, as
+    /// a bit set (bit `j % 64` of word `j / 64`): a reading ORs the lit
+    /// sensors' sets, a word at a time.
+    forbidden: Vec<Vec<u64>>,
 }
 
 /// The reference's `WrapPi`: subtract or add 2 pi until in [-pi, pi].
@@ -294,12 +296,14 @@ impl ReferenceGrid {
                 while a < -PI {
                     a += span;
                 }
-                (-k..k)
-                    .map(|j| {
-                        let h = j as f64 * PI / k as f64;
-                        reference_wrap_pi(a - h).abs() < margin
-                    })
-                    .collect()
+                let mut bits = vec![0u64; (2 * k as usize).div_ceil(64)];
+                for (j, h) in (-k..k).enumerate() {
+                    let h = h as f64 * PI / k as f64;
+                    if reference_wrap_pi(a - h).abs() < margin {
+                        bits[j / 64] |= 1 << (j % 64);
+                    }
+                }
+                bits
             })
             .collect();
         ReferenceGrid { k, forbidden }
@@ -308,8 +312,15 @@ impl ReferenceGrid {
     /// The relative headings (radians, in grid order) left free by the
     /// lit sensors `lit` (sensor indices).
     pub fn free(&self, lit: &[usize]) -> Vec<f64> {
-        (0..2 * self.k as usize)
-            .filter(|&j| lit.iter().all(|&i| !self.forbidden[i][j]))
+        let n = 2 * self.k as usize;
+        let mut banned = vec![0u64; n.div_ceil(64)];
+        for &i in lit {
+            for (b, f) in banned.iter_mut().zip(&self.forbidden[i]) {
+                *b |= f;
+            }
+        }
+        (0..n)
+            .filter(|&j| banned[j / 64] & 1 << (j % 64) == 0)
             .map(|j| (j as i64 - self.k) as f64 * PI / self.k as f64)
             .collect()
     }

@@ -140,6 +140,17 @@ impl Ring {
     pub fn read(&self, p: Vec2, h: f64, others: &[(usize, Vec2)], side: f64) -> Vec<Hit> {
         let mut hits = Vec::new();
         let rot = Rotation2::new(h);
+        // A ray meets a wall only within `s1` of the centre (`ray_wall`):
+        // the walls further away are left out, with a margin far above
+        // rounding, so no reading changes.
+        let mut walls = [0usize; 4];
+        let mut n_walls = 0;
+        for w in 0..4 {
+            if wall_distance(w, side, p) <= self.s1 + CONTACT_TOL + 1e-9 {
+                walls[n_walls] = w;
+                n_walls += 1;
+            }
+        }
         for k in 0..self.angles.len() {
             let u = self.dir(k, &rot);
             let mut best: Option<Hit> = None;
@@ -169,7 +180,7 @@ impl Ring {
                     offer(d, Some(j));
                 }
             }
-            for w in 0..4 {
+            for &w in &walls[..n_walls] {
                 if let Some(d) = self.ray_wall(u, p, w, side) {
                     offer(d, None);
                 }

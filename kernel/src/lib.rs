@@ -13,6 +13,7 @@
 //! - [`heading`]: which headings a robot may take after sensing obstacles.
 //! - [`ir_ring`]: the foot-bot's IR ring: what its rays see at an instant.
 //! - [`event_queue`]: the calendar, the tie order, stale predictions.
+//! - `indexed_heap`: the calendar's storage, a 4-ary heap addressed by slot.
 //! - [`grid`]: the uniform cell list behind every neighbour query.
 //! - [`world`]: robots, food, nest; owns the positions.
 //! - `controller`: Fig. 1's state machine, what each event does to a robot.
@@ -34,6 +35,7 @@ pub mod event_queue;
 pub mod geometry;
 pub mod grid;
 pub mod heading;
+mod indexed_heap;
 pub mod ir_ring;
 pub mod metrics;
 mod prediction;

@@ -150,8 +150,14 @@ fn rays_meet_wall(
     let d = wall_distance(w, side, r.p);
     match watch {
         Watch::Rays => {
+            let rate = r.v.dot(&n_in);
+            // No front ray reaches beyond `s1`: a wall further away that the
+            // robot is not closing on is never met (the query would say so).
+            if d > ring.s1 && rate >= 0.0 {
+                return None;
+            }
             let reach = ring.front_extent(r.heading, -n_in);
-            cues.when(r.t_ref, below_span(d, r.v.dot(&n_in), reach)?)
+            cues.when(r.t_ref, below_span(d, rate, reach)?)
         }
         Watch::Sweep => {
             let half = ray_wall_half_width(d, ring.s1)?;
@@ -191,6 +197,12 @@ impl Earliest {
         Earliest { slot, best: None }
     }
 
+    /// Whether a candidate at `t` or later could still become the earliest
+    /// (one at exactly the best time may win its tie).
+    fn may_beat(&self, t: f64) -> bool {
+        self.best.is_none_or(|(bt, _, _)| t <= bt)
+    }
+
     fn offer(&mut self, t: f64, ev: Event, partner: u64) {
         let slot = self.slot;
         // A reverse ray contact's actor is the other robot, not the slot's.
@@ -205,6 +217,22 @@ impl Earliest {
     }
 }
 
+/// Whether anything of the pair (`a`, `b`), motions taken at `t0`, can
+/// come before `best`: every pair event of the IR robot (a body contact at
+/// two radii, a ray meeting a body) needs the centres within the rays'
+/// reach, so the first time the relative motion brings them there bounds
+/// them all from below. The reach is widened by a relative 1e-9, far above
+/// the rounding of the queries it bounds, so the bound never cuts a
+/// candidate that would have won: skipping keeps runs bit for bit.
+fn pair_may_beat(ring: &Ring, best: &Earliest, now: f64, a: &Robot, b: &Robot, t0: f64) -> bool {
+    let q = b.pos(t0) - a.pos(t0);
+    let gate = ring.reach() * (1.0 + 1e-9);
+    match disc_span(q, b.v - a.v, Vec2::zeros(), gate) {
+        None => false,
+        Some(span) => best.may_beat((t0 + span.start).max(now)),
+    }
+}
+
 impl Sim<'_> {
     /// Replaces robot `i`'s pending event with its earliest prediction.
     pub(crate) fn predict(&mut self, i: usize) {
@@ -214,73 +242,14 @@ impl Sim<'_> {
         let v = r.v;
         let cell = self.grid.robot_cell(i);
 
-        // Robot pairs: one of the two robots always holds the pair's next
-        // contact (the one predicted last); the grid lists every robot that
-        // can be reached before this one leaves its cell.
-        if self.cfg.sensing == SensingModel::Contact {
-            for j in self.grid.robots_near(cell) {
-                let o = &self.world.robots[j];
-                if j == i || o.v == v {
-                    continue;
-                }
-                let t0 = r.t_ref.max(o.t_ref);
-                if let Some(dt) = disc_contact(r.pos(t0), v, o.pos(t0), o.v, self.reach) {
-                    best.offer(
-                        (t0 + dt).max(now),
-                        Event::RobotContact {
-                            other: j,
-                            other_epoch: o.epoch,
-                        },
-                        j as u64,
-                    );
-                }
-            }
-        } else {
-            let ring = &self.ring;
-            let cues = self.cues();
+        if self.cfg.sensing == SensingModel::Ir {
             let mine = watch(r);
-            for j in self.grid.robots_near(cell) {
-                let o = &self.world.robots[j];
-                if j == i {
-                    continue;
-                }
-                let t0 = r.t_ref.max(o.t_ref);
-                let body = if o.v == v {
-                    None
-                } else {
-                    disc_contact(r.pos(t0), v, o.pos(t0), o.v, 2.0 * self.world.robot_r)
-                        .map(|dt| t0 + dt)
-                };
-                if let Some(t) = body {
-                    let ev = Event::BodyContact {
-                        other: j,
-                        other_epoch: o.epoch,
-                    };
-                    best.offer(t.max(now), ev, j as u64);
-                }
-                let theirs = watch(o);
-                for (seer, seen, w, reverse) in [(r, o, mine, false), (o, r, theirs, true)] {
-                    let t = match w {
-                        Watch::Rays => rays_meet_body(ring, cues, seer, seen, t0),
-                        Watch::Sweep if seen.v == Vec2::zeros() => {
-                            sweep_meets_body(ring, cues, seer, seen, t0, turn_end(seer))
-                        }
-                        _ => None,
-                    };
-                    if let Some(t) = t {
-                        let ev = Event::RaySees {
-                            other: j,
-                            other_epoch: o.epoch,
-                            reverse,
-                        };
-                        best.offer(t.max(now), ev, j as u64);
-                    }
-                }
-            }
             if mine != Watch::Off {
+                let cues = self.cues();
                 for w in 0..4 {
                     let side = self.world.side;
-                    if let Some(t) = rays_meet_wall(ring, cues, r, mine, w, side, turn_end(r)) {
+                    if let Some(t) = rays_meet_wall(&self.ring, cues, r, mine, w, side, turn_end(r))
+                    {
                         best.offer(t.max(now), Event::RayWall { wall: w }, w as u64);
                     }
                 }
@@ -407,11 +376,90 @@ impl Sim<'_> {
             ),
             State::Wait => {}
         }
+        // Robot pairs last: the robot's own candidates above bound them, and
+        // most pairs cannot beat that bound (see `pair_bound`).
+        self.predict_pairs(i, &mut best);
         self.geo[i] = best.best.map(|(t, ev, _)| (t, ev));
         if self.world.robots[i].state == State::Wait {
             self.predict_decision(i);
         } else {
             self.schedule_best(i, None);
+        }
+    }
+
+    /// Offers robot `i`'s pair candidates (contacts, and with the IR ring
+    /// rays meeting bodies either way) to `best`.
+    fn predict_pairs(&self, i: usize, best: &mut Earliest) {
+        let now = self.now.t;
+        let r = &self.world.robots[i];
+        let v = r.v;
+        let cell = self.grid.robot_cell(i);
+        // Robot pairs: one of the two robots always holds the pair's next
+        // contact (the one predicted last); the grid lists every robot that
+        // can be reached before this one leaves its cell.
+        if self.cfg.sensing == SensingModel::Contact {
+            for j in self.grid.robots_near(cell) {
+                let o = &self.world.robots[j];
+                if j == i || o.v == v {
+                    continue;
+                }
+                let t0 = r.t_ref.max(o.t_ref);
+                if let Some(dt) = disc_contact(r.pos(t0), v, o.pos(t0), o.v, self.reach) {
+                    best.offer(
+                        (t0 + dt).max(now),
+                        Event::RobotContact {
+                            other: j,
+                            other_epoch: o.epoch,
+                        },
+                        j as u64,
+                    );
+                }
+            }
+        } else {
+            let ring = &self.ring;
+            let cues = self.cues();
+            let mine = watch(r);
+            for j in self.grid.robots_near(cell) {
+                let o = &self.world.robots[j];
+                if j == i {
+                    continue;
+                }
+                let t0 = r.t_ref.max(o.t_ref);
+                if !pair_may_beat(ring, best, now, r, o, t0) {
+                    continue;
+                }
+                let body = if o.v == v {
+                    None
+                } else {
+                    disc_contact(r.pos(t0), v, o.pos(t0), o.v, 2.0 * self.world.robot_r)
+                        .map(|dt| t0 + dt)
+                };
+                if let Some(t) = body {
+                    let ev = Event::BodyContact {
+                        other: j,
+                        other_epoch: o.epoch,
+                    };
+                    best.offer(t.max(now), ev, j as u64);
+                }
+                let theirs = watch(o);
+                for (seer, seen, w, reverse) in [(r, o, mine, false), (o, r, theirs, true)] {
+                    let t = match w {
+                        Watch::Rays => rays_meet_body(ring, cues, seer, seen, t0),
+                        Watch::Sweep if seen.v == Vec2::zeros() => {
+                            sweep_meets_body(ring, cues, seer, seen, t0, turn_end(seer))
+                        }
+                        _ => None,
+                    };
+                    if let Some(t) = t {
+                        let ev = Event::RaySees {
+                            other: j,
+                            other_epoch: o.epoch,
+                            reverse,
+                        };
+                        best.offer(t.max(now), ev, j as u64);
+                    }
+                }
+            }
         }
     }
 

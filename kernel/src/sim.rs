@@ -158,6 +158,8 @@ pub(crate) struct Sim<'a> {
     pub occupancy: Occupancy,
     /// Robots to re-predict once the current event is applied.
     pub touched: Vec<usize>,
+    /// The stepped integrator's neighbour buffer (kept to reuse its storage).
+    pub(crate) stepped_near: Vec<usize>,
     /// F's level or slope, or N_w, changed during this event: the box is
     /// checked and the F-level clock re-aimed.
     pub inputs_changed: bool,
@@ -262,10 +264,6 @@ impl<'a> Sim<'a> {
             GridChoice::Auto => Grid::cells_per_side(cfg.arena_side, range, GRID_TARGET_CELL),
             GridChoice::Cells(k) => k.min(Grid::cells_per_side(cfg.arena_side, range, range)),
         };
-        let k = match opts.integrator {
-            Integrator::Event => k,
-            Integrator::Stepped { .. } => 1,
-        };
         let mut grid = Grid::new(cfg.arena_side, k, n, world.food.len());
         for (i, r) in world.robots.iter().enumerate() {
             grid.insert_robot(i, grid.cell_of(r.p));
@@ -300,6 +298,7 @@ impl<'a> Sim<'a> {
                 o
             },
             touched: Vec::with_capacity(n),
+            stepped_near: Vec::new(),
             inputs_changed: false,
             box_invalid: false,
             grid,

@@ -6,14 +6,19 @@
 //! robot by `v dt` (positions are read at the step instant from the same
 //! straight segments the event kernel uses), then tests, in the event
 //! kernel's tie order and robot order within each kind: robot pairs within
-//! sensing reach and approaching (all pairs, as a small-swarm simulator
-//! does), walls touched while moving into them, the capture target touched,
-//! items within camera range (the nearest), nest entry, the side-step,
+//! sensing reach and approaching, walls touched while moving into them, the
+//! capture target touched, items within camera range (the nearest), nest
+//! entry, the side-step,
 //! retry, T2 and deposit timers, then, for every control tick in the step,
 //! the per-tick Bernoulli(P_f) draw of every waiting robot (the naive law,
 //! one uniform per robot per tick) and the T3 window. Whatever fires is
 //! applied by the very same `controller` code as in the event kernel (the
 //! same Fig. 1 transitions, avoidance rule, headings, ledger).
+//!
+//! Neighbours come from the event kernel's grid (a fair baseline: no
+//! all-pairs scan), with every robot re-binned by its position at each
+//! step. Pairs are still tested in (lower id, higher id) order and items
+//! in slot order, so the grid changes no result, only the cost.
 //!
 //! It is not exact, and is not meant to be: a contact is seen up to one
 //! step late, so bodies can overlap by up to `2 v dt`, a robot can pass
@@ -45,6 +50,7 @@ impl Sim<'_> {
             self.now = EventKey::at(t, 0, 0);
             self.ticks.before(t, &self.ledger, &self.occupancy);
             self.ledger.advance(t);
+            self.step_rebin(t);
             self.step_contacts();
             self.step_sensing(t);
             self.step_timers(t);
@@ -71,13 +77,31 @@ impl Sim<'_> {
         self.apply(i, event);
     }
 
-    /// Every pair within sensing reach and approaching, tested by distance.
+    /// Puts every robot in the cell of its position at `t` (cells are at
+    /// least the interaction range wide, so the 3 x 3 block around a robot
+    /// holds everything within reach of it now).
+    fn step_rebin(&mut self, t: f64) {
+        for i in 0..self.world.robots.len() {
+            let c = self.grid.cell_of(self.world.robots[i].pos(t));
+            if c != self.grid.robot_cell(i) {
+                self.grid.move_robot(i, c);
+            }
+        }
+    }
+
+    /// Every pair within sensing reach and approaching, tested by distance,
+    /// in (i, j) order over the grid's neighbours.
     fn step_contacts(&mut self) {
         let n = self.world.robots.len();
         let t = self.now.t;
         let reach2 = self.reach * self.reach;
+        let mut near = std::mem::take(&mut self.stepped_near);
         for i in 0..n {
-            for j in i + 1..n {
+            near.clear();
+            let cell = self.grid.robot_cell(i);
+            near.extend(self.grid.robots_near(cell).filter(|&j| j > i));
+            near.sort_unstable();
+            for &j in &near {
                 let (a, b) = (&self.world.robots[i], &self.world.robots[j]);
                 let dp = b.pos(t) - a.pos(t);
                 if dp.norm_squared() <= reach2 && dp.dot(&(b.v - a.v)) < 0.0 {
@@ -92,6 +116,7 @@ impl Sim<'_> {
                 }
             }
         }
+        self.stepped_near = near;
     }
 
     /// Walls, the capture target, items in camera range, the nest.
@@ -123,10 +148,11 @@ impl Sim<'_> {
                     }
                 }
                 State::Search => {
+                    // The nearest item in range, the lowest slot on a tie.
                     let mut seen: Option<(f64, usize)> = None;
-                    for (k, f) in self.world.food.iter().enumerate() {
-                        let d2 = (f.p - p).norm_squared();
-                        if d2 <= self.camera * self.camera && seen.is_none_or(|(b, _)| d2 < b) {
+                    for k in self.grid.food_near(self.grid.robot_cell(i)) {
+                        let d2 = (self.world.food[k].p - p).norm_squared();
+                        if d2 <= self.camera * self.camera && seen.is_none_or(|s| (d2, k) < s) {
                             seen = Some((d2, k));
                         }
                     }

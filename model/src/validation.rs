@@ -217,11 +217,20 @@ pub fn compare(
     opts: Options,
 ) -> Result<Comparison, ValidationError> {
     let solution = solve(cfg, policy, opts);
-    compare_solution(cfg, policy, &solution, runs, first_seed, opts.stride)
+    compare_solution(
+        cfg,
+        policy,
+        &solution,
+        runs,
+        first_seed,
+        opts.stride,
+        &|| {},
+    )
 }
 
 /// Compares an already solved model (solved with curves every `stride`
-/// ticks) with `runs` simulated runs.
+/// ticks) with `runs` simulated runs; `on_run` is called as each run ends
+/// (progress; in any order).
 pub fn compare_solution(
     cfg: &Config,
     policy: PolicyKind,
@@ -229,6 +238,7 @@ pub fn compare_solution(
     runs: usize,
     first_seed: u64,
     stride: u64,
+    on_run: &(dyn Fn() + Sync),
 ) -> Result<Comparison, ValidationError> {
     if runs < 2 {
         return Err(ValidationError(format!(
@@ -238,7 +248,11 @@ pub fn compare_solution(
     let stride = stride.max(1) as usize;
     let sims: Vec<RunCurves> = (0..runs as u64)
         .into_par_iter()
-        .map(|r| simulate(cfg, policy, first_seed.wrapping_add(r), stride))
+        .map(|r| {
+            let curves = simulate(cfg, policy, first_seed.wrapping_add(r), stride);
+            on_run();
+            curves
+        })
         .collect::<Result<_, _>>()?;
 
     let setup = crate::finite::Setup::new(cfg, solution.feedback, solution.options.congestion);
