@@ -214,7 +214,7 @@ impl Sim<'_> {
                 if ir {
                     // The reference leaves on a uniformly random heading
                     // (an in-place turn), then looks ahead.
-                    let u: f64 = self.world.robots[i].heading_rng.random();
+                    let u: f64 = self.world.streams[i].heading.random();
                     self.turn(i, wrap(std::f64::consts::TAU * u), AfterTurn::Walk);
                 } else {
                     self.evade(i);
@@ -269,7 +269,7 @@ impl Sim<'_> {
         } else if state.is_goal_directed() {
             heading::nearest(ok, self.goal_heading(i)).map(|h| (h, AfterTurn::SideStep))
         } else {
-            let u: f64 = self.world.robots[i].heading_rng.random();
+            let u: f64 = self.world.streams[i].heading.random();
             heading::uniform(ok, u).map(|h| (h, AfterTurn::Walk))
         };
         match choice {
@@ -376,7 +376,7 @@ impl Sim<'_> {
                 None
             } else {
                 let half = grid.half_step();
-                let rng = &mut self.world.robots[i].heading_rng;
+                let rng = &mut self.world.streams[i].heading;
                 let k = ((rng.random::<f64>() * free.len() as f64) as usize).min(free.len() - 1);
                 let jitter = (2.0 * rng.random::<f64>() - 1.0) * half;
                 Some((wrap(h + free[k] + jitter), AfterTurn::Walk))
@@ -387,7 +387,7 @@ impl Sim<'_> {
                 free.nearest(self.goal_heading(i))
                     .map(|h| (h, AfterTurn::SideStep))
             } else {
-                let u: f64 = self.world.robots[i].heading_rng.random();
+                let u: f64 = self.world.streams[i].heading.random();
                 free.uniform(u).map(|h| (h, AfterTurn::Walk))
             }
         };
@@ -707,7 +707,7 @@ impl Sim<'_> {
         let slip = if self.cfg.turn_slip_deg > 0.0 && self.turn_rate.is_finite() {
             let steps = delta.abs() / (self.turn_rate * self.cfg.control_period);
             let p = crate::turn_slip::probability(then, steps);
-            if p > 0.0 && self.world.robots[i].slip_rng.random::<f64>() < p {
+            if p > 0.0 && self.world.streams[i].slip.random::<f64>() < p {
                 self.cfg.turn_slip_deg.to_radians().min(0.5 * delta.abs())
             } else {
                 0.0

@@ -544,6 +544,6 @@ impl Sim<'_> {
         }
         let p_bar = self.decision_bound(i);
         self.p_bar[i] = p_bar;
-        next_candidate(&mut self.world.robots[i].decision_rng, from, until, p_bar)
+        next_candidate(&mut self.world.streams[i].decision, from, until, p_bar)
     }
 }

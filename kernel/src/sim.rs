@@ -520,7 +520,7 @@ impl<'a> Sim<'a> {
         if p > p_bar * (1.0 + 1e-9) {
             self.bound_violations += 1;
         }
-        let keep = crate::sampler::accept(&mut self.world.robots[i].decision_rng, p, p_bar);
+        let keep = crate::sampler::accept(&mut self.world.streams[i].decision, p, p_bar);
         if !keep {
             self.rejected += 1;
             self.predict_decision(i);

@@ -211,7 +211,7 @@ impl Sim<'_> {
                 continue;
             }
             let p = self.p_now(i, k);
-            let u: f64 = self.world.robots[i].decision_rng.random();
+            let u: f64 = self.world.streams[i].decision.random();
             if u < p {
                 self.fire(i, Event::Decision { tick: k });
             }

@@ -264,9 +264,17 @@ pub struct Robot {
     /// Start of the trace segment in progress.
     pub seg_t0: f64,
     pub seg_p0: Vec2,
-    pub heading_rng: ChaCha8Rng,
-    pub slip_rng: ChaCha8Rng,
-    pub decision_rng: ChaCha8Rng,
+}
+
+/// A robot's random streams, kept apart from [`Robot`]: three ChaCha
+/// generators are about 1 KB, five times the rest of the robot, and the
+/// predictor reads every neighbour's kinematics on every prediction, so
+/// the streams would otherwise fill the cache lines it walks.
+#[derive(Clone, Debug)]
+pub struct RobotStreams {
+    pub heading: ChaCha8Rng,
+    pub slip: ChaCha8Rng,
+    pub decision: ChaCha8Rng,
 }
 
 impl Robot {
@@ -320,6 +328,8 @@ pub struct World {
     pub speed: f64,
     pub food_r: f64,
     pub robots: Vec<Robot>,
+    /// Each robot's random streams (same index as `robots`).
+    pub streams: Vec<RobotStreams>,
     pub food: Vec<Food>,
     next_food_id: u64,
     food_rng: ChaCha8Rng,
@@ -370,10 +380,14 @@ impl World {
                     unreported: 0,
                     seg_t0: 0.0,
                     seg_p0: p,
-                    heading_rng: stream(seed, i as u32, Purpose::Heading),
-                    slip_rng: stream(seed, i as u32, Purpose::Slip),
-                    decision_rng: stream(seed, i as u32, Purpose::Decision),
                 }
+            })
+            .collect();
+        let streams = (0..cfg.n_robots as u32)
+            .map(|i| RobotStreams {
+                heading: stream(seed, i, Purpose::Heading),
+                slip: stream(seed, i, Purpose::Slip),
+                decision: stream(seed, i, Purpose::Decision),
             })
             .collect();
         let mut w = World {
@@ -384,6 +398,7 @@ impl World {
             speed: cfg.robot_speed,
             food_r: cfg.food_radius,
             robots,
+            streams,
             food: Vec::with_capacity(cfg.n_food),
             next_food_id: 0,
             food_rng: stream(seed, GLOBAL, Purpose::Food),
