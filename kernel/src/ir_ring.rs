@@ -138,7 +138,7 @@ impl Ring {
     /// sensor the nearest hit, a robot winning a tie against a wall and the
     /// lower id winning a tie between robots.
     pub fn read(&self, p: Vec2, h: f64, others: &[(usize, Vec2)], side: f64) -> Vec<Hit> {
-        let mut hits = Vec::new();
+        let mut hits = Vec::with_capacity(self.angles.len());
         let rot = Rotation2::new(h);
         // A ray meets a wall only within `s1` of the centre (`ray_wall`):
         // the walls further away are left out, with a margin far above
@@ -196,13 +196,12 @@ impl Ring {
     }
 
     /// The largest reach of the front rays toward a wall whose outward
-    /// normal is `n_out`, for heading `h`: the ray tips' furthest extent
+    /// normal is `n_out`, for a robot turned by `rot`: the ray tips' furthest extent
     /// along `n_out` (0 if no front ray points toward it).
-    pub fn front_extent(&self, h: f64, n_out: Vec2) -> f64 {
-        let rot = Rotation2::new(h);
+    pub fn front_extent(&self, rot: &Rotation2<f64>, n_out: Vec2) -> f64 {
         self.front
             .iter()
-            .map(|&k| self.s1 * self.dir(k, &rot).dot(&n_out))
+            .map(|&k| self.s1 * self.dir(k, rot).dot(&n_out))
             .fold(0.0, f64::max)
     }
 }

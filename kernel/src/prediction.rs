@@ -142,9 +142,9 @@ fn rays_meet_wall(
     cues: Cues,
     r: &Robot,
     watch: Watch,
-    w: usize,
-    side: f64,
+    (w, side): (usize, f64),
     until: f64,
+    rot: &mut Option<nalgebra::Rotation2<f64>>,
 ) -> Option<f64> {
     let n_in = Vec2::from(WALL_NORMALS[w]);
     let d = wall_distance(w, side, r.p);
@@ -156,7 +156,9 @@ fn rays_meet_wall(
             if d > ring.s1 && rate >= 0.0 {
                 return None;
             }
-            let reach = ring.front_extent(r.heading, -n_in);
+            // The rotation is the robot's, shared by its four walls.
+            let rot = rot.get_or_insert_with(|| nalgebra::Rotation2::new(r.heading));
+            let reach = ring.front_extent(rot, -n_in);
             cues.when(r.t_ref, below_span(d, rate, reach)?)
         }
         Watch::Sweep => {
@@ -246,9 +248,12 @@ impl Sim<'_> {
             let mine = watch(r);
             if mine != Watch::Off {
                 let cues = self.cues();
+                let mut rot = None;
                 for w in 0..4 {
-                    let side = self.world.side;
-                    if let Some(t) = rays_meet_wall(&self.ring, cues, r, mine, w, side, turn_end(r))
+                    let wall = (w, self.world.side);
+                    let until = turn_end(r);
+                    if let Some(t) =
+                        rays_meet_wall(&self.ring, cues, r, mine, wall, until, &mut rot)
                     {
                         best.offer(t.max(now), Event::RayWall { wall: w }, w as u64);
                     }
