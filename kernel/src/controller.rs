@@ -405,9 +405,9 @@ impl Sim<'_> {
         let reach2 = self.ring.reach() * self.ring.reach();
         let mut others: Vec<(usize, Vec2)> = self
             .grid
-            .robots_near(self.grid.robot_cell(i))
-            .filter(|&j| j != i)
-            .map(|j| (j, self.world.robots[j].pos(t)))
+            .members_near(self.grid.robot_cell(i))
+            .filter(|m| m.id as usize != i)
+            .map(|m| (m.id as usize, m.pos(t)))
             .filter(|(_, c)| (c - p).norm_squared() <= reach2 * (1.0 + 1e-12))
             .collect();
         others.sort_unstable_by_key(|o| o.0);
@@ -477,9 +477,9 @@ impl Sim<'_> {
         let touching = 2.0 * self.world.robot_r + crate::world::CONTACT_TOL;
         let wedged = self
             .grid
-            .robots_near(self.grid.robot_cell(i))
-            .filter(|&j| j != i)
-            .map(|j| self.world.robots[j].pos(t) - p)
+            .members_near(self.grid.robot_cell(i))
+            .filter(|m| m.id as usize != i)
+            .map(|m| m.pos(t) - p)
             .chain(
                 (0..4)
                     .filter(|&w| {
@@ -926,6 +926,7 @@ impl Sim<'_> {
         r.seg_t0 = t;
         r.seg_p0 = p;
         r.v = m.v;
+        self.grid.set_motion(i, p, m.v, t);
         r.heading = m.heading;
         r.omega = m.omega;
         r.epoch += 1;

@@ -20,12 +20,36 @@
 //!
 //! With one cell (`k = 1`) the grid is a plain list of everything and no
 //! crossing is ever predicted: the paper's 15 robots use that.
+//!
+//! Each robot's entry in its cell also carries a copy of its trajectory
+//! (`Member`: position at `t_ref`, velocity, `t_ref`), kept equal to the
+//! robot's by `set_motion`. A prediction tests every neighbour's
+//! trajectory before it needs anything else of it, and with the copies
+//! those tests read a few contiguous arrays instead of one scattered robot
+//! each (at 150,000 robots, a cache miss per neighbour).
 
 use crate::geometry::Vec2;
 
 /// Cells per side above which the grid stops growing (memory bound: two
 /// `Vec` headers per cell).
 const MAX_CELLS_PER_SIDE: usize = 4096;
+
+/// A robot as its cell holds it: its id and a copy of its trajectory.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Member {
+    pub id: u32,
+    pub p: Vec2,
+    pub v: Vec2,
+    pub t_ref: f64,
+}
+
+impl Member {
+    /// Position at `t`, computed exactly as `Robot::pos` computes it.
+    #[inline]
+    pub fn pos(&self, t: f64) -> Vec2 {
+        self.p + self.v * (t - self.t_ref)
+    }
+}
 
 /// Cell list over the square `[0, side]^2`.
 #[derive(Clone, Debug)]
@@ -34,7 +58,7 @@ pub struct Grid {
     pub k: usize,
     /// Cell side, `side / k`.
     pub h: f64,
-    robots: Vec<Vec<u32>>,
+    robots: Vec<Vec<Member>>,
     food: Vec<Vec<u32>>,
     robot_cell: Vec<u32>,
     food_cell: Vec<u32>,
@@ -93,15 +117,36 @@ impl Grid {
         self.food_cell[slot]
     }
 
-    pub fn insert_robot(&mut self, i: usize, cell: u32) {
+    /// Puts robot `i`, on the trajectory `(p, v, t_ref)`, in `cell`.
+    pub fn insert_robot(&mut self, i: usize, cell: u32, (p, v, t_ref): (Vec2, Vec2, f64)) {
         self.robot_cell[i] = cell;
-        self.robots[cell as usize].push(i as u32);
+        let id = i as u32;
+        self.robots[cell as usize].push(Member { id, p, v, t_ref });
     }
 
     pub fn move_robot(&mut self, i: usize, to: u32) {
-        let from = self.robot_cell[i];
-        remove(&mut self.robots[from as usize], i as u32);
-        self.insert_robot(i, to);
+        let from = self.robot_cell[i] as usize;
+        let at = self.robots[from].iter().position(|m| m.id == i as u32);
+        let m = self.robots[from].swap_remove(at.expect("member of its cell"));
+        self.insert_robot(i, to, (m.p, m.v, m.t_ref));
+    }
+
+    /// Robot `i`'s trajectory changed: its cell's copy follows.
+    pub fn set_motion(&mut self, i: usize, p: Vec2, v: Vec2, t_ref: f64) {
+        let cell = &mut self.robots[self.robot_cell[i] as usize];
+        let m = cell.iter_mut().find(|m| m.id == i as u32);
+        *m.expect("member of its cell") = Member {
+            id: i as u32,
+            p,
+            v,
+            t_ref,
+        };
+    }
+
+    /// Robot `i`'s entry, for the invariant checks.
+    pub fn member(&self, i: usize) -> Option<&Member> {
+        let cell = &self.robots[self.robot_cell[i] as usize];
+        cell.iter().find(|m| m.id == i as u32)
     }
 
     pub fn insert_food(&mut self, slot: usize, cell: u32) {
@@ -127,8 +172,13 @@ impl Grid {
     /// Robots in the 3 x 3 block around `cell` (order: by cell, then by
     /// insertion; callers that need an order-free result break ties by id).
     pub fn robots_near(&self, cell: u32) -> impl Iterator<Item = usize> + '_ {
+        self.members_near(cell).map(|m| m.id as usize)
+    }
+
+    /// The same robots as [`Grid::robots_near`], with their trajectories.
+    pub fn members_near(&self, cell: u32) -> impl Iterator<Item = &Member> + '_ {
         self.neighbourhood(cell)
-            .flat_map(move |c| self.robots[c].iter().map(|&i| i as usize))
+            .flat_map(move |c| self.robots[c].iter())
     }
 
     /// Food slots in the 3 x 3 block around `cell`.
@@ -214,8 +264,9 @@ mod tests {
     #[test]
     fn membership_moves() {
         let mut g = Grid::new(4.0, 4, 2, 1);
-        g.insert_robot(0, 0);
-        g.insert_robot(1, 5);
+        let still = (Vec2::zeros(), Vec2::zeros(), 0.0);
+        g.insert_robot(0, 0, still);
+        g.insert_robot(1, 5, still);
         g.insert_food(0, 10);
         assert_eq!(g.robots_near(0).collect::<Vec<_>>(), vec![0, 1]);
         g.move_robot(1, 15);

@@ -27,6 +27,7 @@ use crate::geometry::{
     point_enters_disc, ray_disc_half_width, ray_wall_half_width, turning_all_in_disc_span,
     wall_contact, wall_distance, Span, Vec2, WALL_NORMALS,
 };
+use crate::grid::Member;
 use crate::ir_ring::Ring;
 use crate::sampler::next_candidate;
 use crate::sim::Sim;
@@ -226,7 +227,7 @@ impl Earliest {
 /// them all from below. The reach is widened by a relative 1e-9, far above
 /// the rounding of the queries it bounds, so the bound never cuts a
 /// candidate that would have won: skipping keeps runs bit for bit.
-fn pair_may_beat(ring: &Ring, best: &Earliest, now: f64, a: &Robot, b: &Robot, t0: f64) -> bool {
+fn pair_may_beat(ring: &Ring, best: &Earliest, now: f64, a: &Robot, b: &Member, t0: f64) -> bool {
     let q = b.pos(t0) - a.pos(t0);
     let gate = ring.reach() * (1.0 + 1e-9);
     match disc_span(q, b.v - a.v, Vec2::zeros(), gate) {
@@ -403,18 +404,18 @@ impl Sim<'_> {
         // contact (the one predicted last); the grid lists every robot that
         // can be reached before this one leaves its cell.
         if self.cfg.sensing == SensingModel::Contact {
-            for j in self.grid.robots_near(cell) {
-                let o = &self.world.robots[j];
-                if j == i || o.v == v {
+            for m in self.grid.members_near(cell) {
+                let j = m.id as usize;
+                if j == i || m.v == v {
                     continue;
                 }
-                let t0 = r.t_ref.max(o.t_ref);
-                if let Some(dt) = disc_contact(r.pos(t0), v, o.pos(t0), o.v, self.reach) {
+                let t0 = r.t_ref.max(m.t_ref);
+                if let Some(dt) = disc_contact(r.pos(t0), v, m.pos(t0), m.v, self.reach) {
                     best.offer(
                         (t0 + dt).max(now),
                         Event::RobotContact {
                             other: j,
-                            other_epoch: o.epoch,
+                            other_epoch: self.world.robots[j].epoch,
                         },
                         j as u64,
                     );
@@ -424,15 +425,16 @@ impl Sim<'_> {
             let ring = &self.ring;
             let cues = self.cues();
             let mine = watch(r);
-            for j in self.grid.robots_near(cell) {
-                let o = &self.world.robots[j];
+            for m in self.grid.members_near(cell) {
+                let j = m.id as usize;
                 if j == i {
                     continue;
                 }
-                let t0 = r.t_ref.max(o.t_ref);
-                if !pair_may_beat(ring, best, now, r, o, t0) {
+                let t0 = r.t_ref.max(m.t_ref);
+                if !pair_may_beat(ring, best, now, r, m, t0) {
                     continue;
                 }
+                let o = &self.world.robots[j];
                 let body = if o.v == v {
                     None
                 } else {

@@ -266,7 +266,7 @@ impl<'a> Sim<'a> {
         };
         let mut grid = Grid::new(cfg.arena_side, k, n, world.food.len());
         for (i, r) in world.robots.iter().enumerate() {
-            grid.insert_robot(i, grid.cell_of(r.p));
+            grid.insert_robot(i, grid.cell_of(r.p), (r.p, r.v, r.t_ref));
         }
         for (slot, f) in world.food.iter().enumerate() {
             grid.insert_food(slot, grid.cell_of(f.p));
@@ -691,6 +691,12 @@ impl<'a> Sim<'a> {
             );
             if dx > 1 || dy > 1 {
                 return Err(format!("robot {i} is far from its grid cell"));
+            }
+            let copy = self.grid.member(i).map(|m| (m.p, m.v, m.t_ref));
+            if copy != Some((r.p, r.v, r.t_ref)) {
+                return Err(format!(
+                    "robot {i}'s trajectory in its grid cell is not its own"
+                ));
             }
         }
         Ok(())
