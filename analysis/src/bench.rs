@@ -510,4 +510,61 @@ mod tests {
         let base = Config::from_json(crate::paper::FIXTURES[0].1).unwrap();
         assert_eq!(shipped, scaled_config(&base, 1_500, 12_000));
     }
+
+    fn point(n: usize, steady: f64, rejected_per_event: f64, rss: f64) -> ScalingPoint {
+        ScalingPoint {
+            n_robots: n,
+            mission_s: 60.0,
+            events: 100,
+            bookkeeping: 0,
+            cell_crossings: 0,
+            rejected: 0,
+            stale: 0,
+            rejected_per_event,
+            wall_s: 1.0,
+            ns_per_event: 1e7,
+            warmup_s: 60.0,
+            warmup_events: 10,
+            warmup_wall_s: 0.1,
+            steady_ns_per_event: steady,
+            peak_rss_bytes: 0,
+            rss_per_robot_bytes: rss,
+            grid_cells: 1,
+        }
+    }
+
+    /// Each target is judged on its own figure, against its own bound and
+    /// sense; a point left out by `--max-n` is "not measured", never met.
+    #[test]
+    fn targets_are_judged_on_their_figures() {
+        let mut r = BenchReport {
+            targets: Vec::new(),
+            threads: 2,
+            paper_wall_s: 0.4,
+            events_per_s: 1e6,
+            ns_per_event: 1e3,
+            scaling: vec![point(15, 400.0, 1.5, 1e5), point(1_500, 600.0, 0.0, 4e3)],
+            stepped_ratio: 6.0,
+            stepped_runs: 100,
+            stepped_wall_s: 6.0,
+            event_wall_s: 1.0,
+            stepped_ratio_1500: 9.0,
+            stepped_wall_s_1500: 9.0,
+            event_wall_s_1500: 1.0,
+            model_solve_ms: Vec::new(),
+        };
+        r.targets = targets(&r);
+        let met = |name: &str| r.targets.iter().find(|t| t.name == name).unwrap().met;
+        assert_eq!(met("ns_per_event N=15"), Some(true));
+        assert_eq!(met("ns_per_event N=1500"), Some(false));
+        assert_eq!(met("ns_per_event N=150000"), None);
+        assert_eq!(met("ns_per_event N=150000 / N=1500"), None);
+        assert_eq!(met("rejected_per_event N=15"), Some(false));
+        assert_eq!(met("rejected_per_event N=1500"), Some(true));
+        assert_eq!(met("stepped_ratio N=15"), Some(true));
+        assert_eq!(met("stepped_ratio N=1500"), Some(false));
+        assert_eq!(met("paper_wall_s (400 runs)"), Some(true));
+        assert_eq!(met("B_per_robot N=150000"), None);
+        assert!(table(&r).contains("[target <= 500: NOT met]"));
+    }
 }
