@@ -205,7 +205,7 @@ fn targets(r: &BenchReport) -> Vec<Target> {
     t.push(Target::at_least(
         "stepped_ratio N=1500",
         10.0,
-        (r.stepped_ratio_1500 > 0.0).then_some(r.stepped_ratio_1500),
+        Some(r.stepped_ratio_1500),
     ));
     t.push(Target::at_most(
         "B_per_robot N=150000",
@@ -248,25 +248,15 @@ fn plan_of(fixtures: &[(&str, &str)], runs: u64) -> Result<Plan, CliError> {
 /// Runs every job of `plan` one after the other on this thread with
 /// `integrator`; returns (wall seconds, events).
 fn serial(plan: &Plan, integrator: Integrator) -> Result<(f64, u64), CliError> {
-    let opts = RunOptions {
-        integrator,
-        ..RunOptions::default()
-    };
-    let start = Instant::now();
-    let mut events = 0;
+    let (mut wall, mut events) = (0.0, 0);
     for job in plan.jobs(None) {
         let s = &plan.scenarios[job.scenario];
-        let res = kernel::run_policy(
-            &s.config,
-            plan.policies[job.policy],
-            plan.seed(job),
-            &mut NoTrace,
-            opts,
-        )
-        .map_err(|e| CliError::Failed(e.to_string()))?;
+        let policy = plan.policies[job.policy];
+        let (w, res) = timed_run(&s.config, policy, plan.seed(job), integrator)?;
+        wall += w;
         events += res.summary.events;
     }
-    Ok((start.elapsed().as_secs_f64(), events))
+    Ok((wall, events))
 }
 
 /// Peak resident set of this process (VmHWM), bytes.
@@ -288,8 +278,9 @@ pub fn point(n: usize, mission_steps: u64) -> Result<(), CliError> {
     cfg.validate()
         .map_err(|e| CliError::Input(format!("scaled config for n = {n}: {e}")))?;
     let warmup_steps = WARMUP_STEPS.min(mission_steps);
-    let warmup = timed_run(&scaled_config(&base, n, warmup_steps), Integrator::Event)?;
-    let (wall, res) = timed_run(&cfg, Integrator::Event)?;
+    let rtsm = |cfg: &Config| timed_run(cfg, PolicyKind::Rtsm, 1, Integrator::Event);
+    let warmup = rtsm(&scaled_config(&base, n, warmup_steps))?;
+    let (wall, res) = rtsm(&cfg)?;
     let rss = peak_rss().unwrap_or(0);
     let events = res.summary.events;
     let steady_events = events.saturating_sub(warmup.1.summary.events).max(1);
@@ -316,14 +307,19 @@ pub fn point(n: usize, mission_steps: u64) -> Result<(), CliError> {
     Ok(())
 }
 
-/// One RTSM run of `cfg`, seed 1, with `integrator`: wall seconds and result.
-fn timed_run(cfg: &Config, integrator: Integrator) -> Result<(f64, kernel::RunResult), CliError> {
+/// One run with `integrator`, untraced: its wall seconds and result.
+fn timed_run(
+    cfg: &Config,
+    policy: PolicyKind,
+    seed: u64,
+    integrator: Integrator,
+) -> Result<(f64, kernel::RunResult), CliError> {
     let opts = RunOptions {
         integrator,
         ..RunOptions::default()
     };
     let start = Instant::now();
-    let res = kernel::run_policy(cfg, PolicyKind::Rtsm, 1, &mut NoTrace, opts)
+    let res = kernel::run_policy(cfg, policy, seed, &mut NoTrace, opts)
         .map_err(|e| CliError::Failed(e.to_string()))?;
     Ok((start.elapsed().as_secs_f64(), res))
 }
@@ -391,8 +387,9 @@ pub fn run(
     let ideal = Config::from_json(IDEAL_FIXTURES[0].1)
         .map_err(|e| CliError::Failed(format!("{}: {e}", IDEAL_FIXTURES[0].0)))?;
     let big = scaled_config(&ideal, STEPPED_N, STEPPED_N_STEPS);
-    let (event_wall_s_1500, _) = timed_run(&big, Integrator::Event)?;
-    let (stepped_wall_s_1500, _) = timed_run(&big, Integrator::Stepped { dt: 0.1 })?;
+    let (event_wall_s_1500, _) = timed_run(&big, PolicyKind::Rtsm, 1, Integrator::Event)?;
+    let stepped = Integrator::Stepped { dt: 0.1 };
+    let (stepped_wall_s_1500, _) = timed_run(&big, PolicyKind::Rtsm, 1, stepped)?;
 
     pb.inc(1);
     pb.set_message("mean-field model solves");

@@ -44,10 +44,10 @@ pub struct Member {
 }
 
 impl Member {
-    /// Position at `t`, computed exactly as `Robot::pos` computes it.
+    /// Position at `t`, bit for bit the robot's own (`Robot::pos`).
     #[inline]
     pub fn pos(&self, t: f64) -> Vec2 {
-        self.p + self.v * (t - self.t_ref)
+        crate::world::position_at(self.p, self.v, self.t_ref, t)
     }
 }
 
@@ -125,28 +125,29 @@ impl Grid {
     }
 
     pub fn move_robot(&mut self, i: usize, to: u32) {
-        let from = self.robot_cell[i] as usize;
-        let at = self.robots[from].iter().position(|m| m.id == i as u32);
-        let m = self.robots[from].swap_remove(at.expect("member of its cell"));
+        let (cell, at) = self.place_of(i);
+        let m = self.robots[cell].swap_remove(at);
         self.insert_robot(i, to, (m.p, m.v, m.t_ref));
     }
 
     /// Robot `i`'s trajectory changed: its cell's copy follows.
     pub fn set_motion(&mut self, i: usize, p: Vec2, v: Vec2, t_ref: f64) {
-        let cell = &mut self.robots[self.robot_cell[i] as usize];
-        let m = cell.iter_mut().find(|m| m.id == i as u32);
-        *m.expect("member of its cell") = Member {
-            id: i as u32,
-            p,
-            v,
-            t_ref,
-        };
+        let (cell, at) = self.place_of(i);
+        let m = &mut self.robots[cell][at];
+        (m.p, m.v, m.t_ref) = (p, v, t_ref);
     }
 
     /// Robot `i`'s entry, for the invariant checks.
-    pub fn member(&self, i: usize) -> Option<&Member> {
-        let cell = &self.robots[self.robot_cell[i] as usize];
-        cell.iter().find(|m| m.id == i as u32)
+    pub fn member(&self, i: usize) -> &Member {
+        let (cell, at) = self.place_of(i);
+        &self.robots[cell][at]
+    }
+
+    /// Robot `i`'s cell and its index there (a cell holds a handful).
+    fn place_of(&self, i: usize) -> (usize, usize) {
+        let cell = self.robot_cell[i] as usize;
+        let at = self.robots[cell].iter().position(|m| m.id == i as u32);
+        (cell, at.expect("member of its cell"))
     }
 
     pub fn insert_food(&mut self, slot: usize, cell: u32) {

@@ -249,10 +249,10 @@ impl Sim<'_> {
             let mine = watch(r);
             if mine != Watch::Off {
                 let cues = self.cues();
+                let until = turn_end(r);
                 let mut rot = None;
                 for w in 0..4 {
                     let wall = (w, self.world.side);
-                    let until = turn_end(r);
                     if let Some(t) =
                         rays_meet_wall(&self.ring, cues, r, mine, wall, until, &mut rot)
                     {
@@ -383,7 +383,7 @@ impl Sim<'_> {
             State::Wait => {}
         }
         // Robot pairs last: the robot's own candidates above bound them, and
-        // most pairs cannot beat that bound (see `pair_bound`).
+        // most pairs cannot beat that bound (see `pair_may_beat`).
         self.predict_pairs(i, &mut best);
         self.geo[i] = best.best.map(|(t, ev, _)| (t, ev));
         if self.world.robots[i].state == State::Wait {

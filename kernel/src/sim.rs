@@ -692,8 +692,8 @@ impl<'a> Sim<'a> {
             if dx > 1 || dy > 1 {
                 return Err(format!("robot {i} is far from its grid cell"));
             }
-            let copy = self.grid.member(i).map(|m| (m.p, m.v, m.t_ref));
-            if copy != Some((r.p, r.v, r.t_ref)) {
+            let m = self.grid.member(i);
+            if (m.p, m.v, m.t_ref) != (r.p, r.v, r.t_ref) {
                 return Err(format!(
                     "robot {i}'s trajectory in its grid cell is not its own"
                 ));

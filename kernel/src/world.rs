@@ -277,11 +277,18 @@ pub struct RobotStreams {
     pub decision: ChaCha8Rng,
 }
 
+/// Where a trajectory (at `p` at `t_ref`, velocity `v`) is at `t`: the one
+/// formula every copy of a trajectory evaluates, so copies agree bit for bit.
+#[inline]
+pub fn position_at(p: Vec2, v: Vec2, t_ref: f64, t: f64) -> Vec2 {
+    p + v * (t - t_ref)
+}
+
 impl Robot {
     /// Position at time `t`.
     #[inline]
     pub fn pos(&self, t: f64) -> Vec2 {
-        self.p + self.v * (t - self.t_ref)
+        position_at(self.p, self.v, self.t_ref, t)
     }
 
     /// Heading of the trajectory at time `t` (unwrapped): the direction of
