@@ -207,11 +207,20 @@ pub struct MeanfieldArgs {
     /// reach sections; repeatable; one value per key, as for replicate).
     #[arg(long = "set")]
     pub set: Vec<String>,
-    /// Allocation policy.
-    #[arg(long, default_value = "rtsm")]
-    pub policy: PolicyKind,
-    /// Simulated runs (seeds first_seed, first_seed + 1, ...), and as
-    /// many finite-swarm samples of the model.
+    /// Allocation policy (default rtsm; with --design, every policy unless
+    /// given).
+    #[arg(long)]
+    pub policy: Option<PolicyKind>,
+    /// Judge the model on the out-of-sample design (`model::design`: 16
+    /// worlds drawn by a fixed-seed Latin hypercube around --config, plus a
+    /// starving and a saturating world), every world against issue 16's
+    /// targets; exit 1 if any world misses one.
+    #[arg(long)]
+    pub design: bool,
+    /// With --design: only these worlds (e.g. `lhs-03`, `starve`; repeatable).
+    #[arg(long = "world", requires = "design")]
+    pub worlds: Vec<String>,
+    /// Simulated runs (seeds first_seed, first_seed + 1, ...).
     #[arg(long, default_value_t = 200, value_parser = clap::value_parser!(u64).range(2..))]
     pub runs: u64,
     #[arg(long, default_value_t = 1)]
@@ -234,6 +243,34 @@ pub struct MeanfieldArgs {
     /// Write the curves and errors as JSON here (`-` for stdout).
     #[arg(long)]
     pub json: Option<PathBuf>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+#[derive(clap::Args)]
+pub struct LegsArgs {
+    /// Scenario config (JSON), e.g. fixtures/paper-L4.json.
+    #[arg(long)]
+    pub config: PathBuf,
+    /// Override config fields, `key=value` (one value per key).
+    #[arg(long = "set")]
+    pub set: Vec<String>,
+    /// Allocation policy.
+    #[arg(long, default_value = "rtsm")]
+    pub policy: PolicyKind,
+    /// A world of the out-of-sample design around --config (`lhs-01`, ...,
+    /// `starve`, `saturate`) instead of --config itself.
+    #[arg(long)]
+    pub world: Option<String>,
+    /// Runs (seeds first_seed, first_seed + 1, ...).
+    #[arg(long, default_value_t = 30, value_parser = clap::value_parser!(u64).range(1..))]
+    pub runs: u64,
+    #[arg(long, default_value_t = 1)]
+    pub first_seed: u64,
+    /// Worker threads (results never depend on it).
+    #[arg(long)]
+    pub threads: Option<usize>,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -374,6 +411,13 @@ enum Command {
         #[command(flatten)]
         args: MeanfieldArgs,
     },
+    /// Where a trip's time goes: per state, the time inside the nest, in
+    /// the rim band and outside, rotating, and the avoidances, from the
+    /// kernel's traces; beside the mean-field model's legs.
+    Legs {
+        #[command(flatten)]
+        args: LegsArgs,
+    },
     /// The kernel beside the ARGoS reference (fixtures/argos/): V_f, E_e,
     /// m_v and the reference's diagnostics per cell (policy, arena, camera),
     /// each judged by the fidelity rule (exit 1 if any quantity fails).
@@ -429,6 +473,7 @@ pub fn main() -> Result<(), CliError> {
         Command::View { args } => crate::view::command(&args),
         Command::Check { config, set, trace } => crate::check::command(&config, &set, &trace),
         Command::Fidelity { args } => crate::fidelity::command(&args),
+        Command::Legs { args } => crate::legs::command(&args),
         Command::Bench {
             json,
             max_n,

@@ -11,6 +11,7 @@ mod config_file;
 mod error;
 mod fidelity;
 mod journal;
+mod legs;
 mod meanfield;
 mod merge;
 mod output;

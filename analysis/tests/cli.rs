@@ -290,9 +290,26 @@ fn meanfield_writes_its_keys_and_rejects_bad_input() {
         "clock_sd_s",
         "errors_in_phase",
         "V_f_mean_field",
+        "verdict",
+        "targets",
+        "mean_trip_sim",
     ] {
         assert!(v.get(key).is_some(), "missing key {key}");
     }
+    // Issue 16's errors: F in items of F_d, the measures relative.
+    for key in ["F", "F_relative", "V_f", "E_e", "E_e_abs", "m_v"] {
+        assert!(v["errors"][key].as_f64().unwrap() >= 0.0, "errors.{key}");
+    }
+    let (m, s) = (
+        v["V_f_model"].as_f64().unwrap(),
+        v["V_f_sim"]["mean"].as_f64().unwrap(),
+    );
+    let e = v["errors"]["V_f"].as_f64().unwrap();
+    assert!((e - (m - s).abs() / s).abs() < 1e-12, "errors.V_f = {e}");
+    assert_eq!(
+        v["verdict"]["V_f"].as_bool().unwrap(),
+        e <= v["targets"]["measures"].as_f64().unwrap()
+    );
     let times = v["times"].as_array().unwrap().len();
     assert_eq!(times, 1200);
     for s in v["states"].as_array().unwrap() {
@@ -343,6 +360,63 @@ fn meanfield_writes_its_keys_and_rejects_bad_input() {
         "xyz",
         None,
     );
+    common::rejects(
+        &[
+            "meanfield",
+            "--config",
+            l4,
+            "--design",
+            "--world",
+            "nowhere",
+            "--json",
+            bad.to_str().unwrap(),
+        ],
+        "--world",
+        Some(&bad),
+    );
+}
+
+#[test]
+fn meanfield_design_judges_every_cell_and_keeps_its_output() {
+    let out = scratch("design.json");
+    let l4 = common::fixture("paper-L4.json");
+    let o = common::bin()
+        .args(["meanfield", "--config"])
+        .arg(&l4)
+        .args([
+            "--design", "--world", "saturate", "--world", "lhs-02", "--runs", "3", "--quiet",
+            "--json",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    // Exit 0 if every target is met, 1 if not; either way the table and
+    // the JSON are complete.
+    let code = o.status.code();
+    assert!(code == Some(0) || code == Some(1), "{o:?}");
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("cells meeting each target (of 6)"), "{text}");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    assert_eq!(v["design_seed"].as_u64(), Some(16));
+    assert_eq!(v["worlds"].as_array().unwrap().len(), 2);
+    let cells = v["cells"].as_array().unwrap();
+    assert_eq!(cells.len(), 6, "2 worlds x 3 policies");
+    let mut all_met = true;
+    for c in cells {
+        for key in ["F", "V_f", "E_e", "m_v", "wait"] {
+            assert!(c["errors"][key].as_f64().is_some(), "{key}");
+        }
+        all_met &= ["occupancy", "F", "V_f", "E_e", "m_v"]
+            .iter()
+            .all(|k| c["verdict"][k].as_bool().unwrap());
+    }
+    let signs_ok = v["signs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|s| s["check"]["ok"].as_bool().unwrap());
+    assert_eq!(code == Some(0), all_met && signs_ok);
 }
 
 #[test]
@@ -441,4 +515,32 @@ fn single_run_commands_take_set_overrides() {
     ] {
         common::rejects(&args, needle, Some(&never));
     }
+}
+
+#[test]
+fn legs_splits_every_state_by_zone_and_rejects_an_unknown_world() {
+    let l4 = common::fixture("paper-L4.json");
+    let o = common::bin()
+        .args(["legs", "--config"])
+        .arg(&l4)
+        .args(["--world", "saturate", "--runs", "2", "--quiet"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    for needle in [
+        "saturate rtsm: 2 runs",
+        "search",
+        "delivery",
+        "rim band",
+        "model: trip",
+    ] {
+        assert!(text.contains(needle), "'{needle}' not in {text}");
+    }
+    let l4 = l4.to_str().unwrap();
+    common::rejects(
+        &["legs", "--config", l4, "--world", "nowhere"],
+        "--world",
+        None,
+    );
 }

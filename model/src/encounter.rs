@@ -48,6 +48,10 @@ impl Table {
 /// rate of an arrival trapped in each, averaged over 8 landing points across
 /// the pocket, each followed for 30 s (`pocket::bounce`).
 fn pocket_rates(cfg: &Config) -> Vec<(f64, f64)> {
+    if cfg.sensing == kernel::config::SensingModel::Ir {
+        // The foot-bot bounces once per side-step cycle, whatever the width.
+        return vec![(blocking_reach(cfg), 1.0 / side_step_cycle(cfg))];
+    }
     let rules = crate::pocket::Rules::new(cfg);
     let d = rules.reach;
     let bins = 8;
@@ -98,6 +102,9 @@ pub struct Encounters {
     pub exit_start: f64,
     /// Share of rim departures that head inwards, across the nest.
     inwards: f64,
+    /// The chance that a searcher blocked on its way out of the nest turns
+    /// back inwards (`reflected_inwards`).
+    reflected: f64,
     /// Standing robots per metre of rim, per standing robot (1 / 2 pi R).
     rim_density: f64,
     /// Band width 2d (m) and the sideways gain of one side-step (m).
@@ -113,9 +120,99 @@ pub struct Encounters {
     n_total: f64,
 }
 
+/// How far to the side of a robot's path the centre of another may be and
+/// still turn it aside (m). The contact robot: the sensing reach 2r + g.
+/// The foot-bot: its front rays (within +-cone of the heading, from the
+/// body surface out to `ir_range`) sweep a band of half-width
+/// (r + ir_range) sin(cone) as it drives, and a body of radius r whose
+/// centre is within that band plus r meets one of them (0.259 m for the
+/// reference's foot-bot, against 0.2 m for the contact robot).
+pub fn blocking_reach(cfg: &Config) -> f64 {
+    match cfg.sensing {
+        kernel::config::SensingModel::Ir => {
+            let cone = cfg
+                .ir_front_cone_deg
+                .to_radians()
+                .min(std::f64::consts::FRAC_PI_2);
+            (cfg.robot_radius + cfg.ir_range) * cone.sin() + cfg.robot_radius
+        }
+        _ => cfg.sensing_reach(),
+    }
+}
+
+/// Seconds one side-step of a goal-bound robot takes, from the avoidance to
+/// heading for the goal again. The contact robot turns at once:
+/// `side_step_time`. The foot-bot first rotates in place to the free heading
+/// nearest the goal, which keeps the free margin (75 deg) from the lit
+/// sensor: from a first-lit ray at bearing beta, uniform over the front
+/// cone (+-70 deg), that is margin - |beta|, 40 deg on average; it drives
+/// the side-step; it rotates back as far; and it senses again at the next
+/// control tick.
+pub fn side_step_cycle(cfg: &Config) -> f64 {
+    match cfg.sensing {
+        kernel::config::SensingModel::Ir => {
+            let turn = (cfg.ir_free_margin_deg - 0.5 * cfg.ir_front_cone_deg)
+                .max(0.0)
+                .to_radians();
+            cfg.side_step_time + 2.0 * turn / cfg.turn_rate() + cfg.control_period
+        }
+        _ => cfg.side_step_time,
+    }
+}
+
+/// The chance that a searcher blocked by the standing crowd as it leaves
+/// the nest takes a new heading back into it.
+///
+/// The contact robot takes a heading uniform among those pointing away
+/// from the blocker (docs/model.md §4), which points inwards unless the
+/// impact angle alpha tilts the allowed half circle outwards:
+/// P = 1 - |alpha| / pi, alpha = asin(beta) for a uniform impact parameter
+/// beta in [-1, 1], so 1 - (pi/2 - 1)/pi = 0.82.
+///
+/// The foot-bot takes a heading uniform over the free ones: all but those
+/// within the free margin m (75 deg) of the lit ray, which meets the
+/// blocker at a bearing b from its heading, taken uniform over the front
+/// cone. It reaches the rim at an angle g to the outward normal uniform in
+/// (-90, 90) deg (a chord across the disc meets the circle as it left it),
+/// so a free heading h points back in when |g + h| > 90 deg. Quadrature
+/// over g, b and h.
+pub fn reflected_inwards(cfg: &Config) -> f64 {
+    if cfg.sensing != kernel::config::SensingModel::Ir {
+        return 1.0 - (std::f64::consts::FRAC_PI_2 - 1.0) / std::f64::consts::PI;
+    }
+    const N: usize = 60;
+    let (cone, margin) = (
+        cfg.ir_front_cone_deg.to_radians(),
+        cfg.ir_free_margin_deg.to_radians(),
+    );
+    let (pi, half) = (std::f64::consts::PI, std::f64::consts::FRAC_PI_2);
+    let free = std::f64::consts::TAU - 2.0 * margin;
+    if free <= 0.0 {
+        return 1.0;
+    }
+    let mut sum = 0.0;
+    for i in 0..N {
+        let g = -half + pi * (i as f64 + 0.5) / N as f64;
+        for j in 0..N {
+            let b = -cone + 2.0 * cone * (j as f64 + 0.5) / N as f64;
+            let inward = (0..N)
+                .filter(|k| {
+                    // Free headings: from b + m round to b + 2 pi - m.
+                    let h = b + margin + free * (*k as f64 + 0.5) / N as f64;
+                    let a = (g + h).rem_euclid(std::f64::consts::TAU);
+                    let a = if a > pi { a - std::f64::consts::TAU } else { a };
+                    a.abs() > half
+                })
+                .count();
+            sum += inward as f64 / N as f64;
+        }
+    }
+    sum / (N * N) as f64
+}
+
 impl Encounters {
     pub fn new(cfg: &Config, laws: &TravelLaws) -> Self {
-        let width = 2.0 * cfg.sensing_reach();
+        let width = 2.0 * blocking_reach(cfg);
         let v = cfg.robot_speed;
         let nest_area = std::f64::consts::PI * cfg.nest_radius * cfg.nest_radius;
         let rim = std::f64::consts::TAU * cfg.nest_radius;
@@ -125,6 +222,7 @@ impl Encounters {
             search_standing: width * v / laws.robot_area,
             exit_start: width * laws.exit_path_start / nest_area,
             inwards: 1.0 - laws.exit_rim.p[0],
+            reflected: reflected_inwards(cfg),
             rim_density: 1.0 / rim,
             width,
             side_step: cfg.robot_speed * cfg.side_step_time,
@@ -135,7 +233,7 @@ impl Encounters {
             n_total: cfg.n_robots as f64,
         };
         // At most C / d robots fit on the rim; no more than N_T stand there.
-        let most = (rim / cfg.sensing_reach()).min(enc.n_total);
+        let most = (rim / blocking_reach(cfg)).min(enc.n_total);
         enc.blocked = Table::new(most, |n| enc.blocked_exact(n));
         enc.pockets = Table::new(most, |n| enc.trapped_exact(n));
         enc.occupied = Table::new(most, |n| enc.occupied_exact(n));
@@ -294,15 +392,11 @@ impl Encounters {
     }
 
     /// The chance that a robot leaving through the rim is sent back across
-    /// the nest: blocked by a standing robot ahead, it takes a heading
-    /// uniform among those pointing away from it (docs/model.md §4), which
-    /// points inwards unless the impact angle alpha tilts the allowed half
-    /// circle outwards: P(inwards) = 1 - |alpha| / pi, alpha = asin(beta)
-    /// for a uniform impact parameter beta in [-1, 1], so
-    /// E = 1 - (pi/2 - 1)/pi.
+    /// the nest: blocked by a standing robot ahead, with chance
+    /// [`rim_blocked`](Self::rim_blocked), it takes a new heading that points
+    /// back inwards with chance `inwards` ([`reflected_inwards`]).
     pub fn rim_reflection(&self, standing: f64) -> f64 {
-        let inwards = 1.0 - (std::f64::consts::FRAC_PI_2 - 1.0) / std::f64::consts::PI;
-        self.rim_blocked(standing) * inwards
+        self.rim_blocked(standing) * self.reflected
     }
 
     /// Avoidances of one robot leaving from the rim: those heading inwards
@@ -334,6 +428,88 @@ impl Encounters {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_foot_bots_blocking_reach_is_its_front_rays_sweep() {
+        // Brute force: points along every front ray (24 sensors, 15 deg
+        // apart, those within the cone), the farthest sideways of any of
+        // them, plus the other body's radius.
+        let cfg = Config::default();
+        let (r, l) = (cfg.robot_radius, cfg.ir_range);
+        let mut side: f64 = 0.0;
+        for k in 0..cfg.ir_sensors {
+            let a = (k as f64 * 360.0 / cfg.ir_sensors as f64).to_radians();
+            let a = if a > std::f64::consts::PI {
+                a - std::f64::consts::TAU
+            } else {
+                a
+            };
+            if a.abs() > cfg.ir_front_cone_deg.to_radians() + 1e-9 {
+                continue;
+            }
+            for j in 0..=100 {
+                side = side.max((r + l * j as f64 / 100.0) * a.sin().abs());
+            }
+        }
+        // The cone's edge ray (70 deg) is not on the 15 deg grid: the
+        // closed form bounds the sensors' own sweep from above, by < 2 cm.
+        let reach = blocking_reach(&cfg);
+        assert!(
+            reach >= side + r - 1e-12 && reach - (side + r) < 0.02,
+            "{reach} {side}"
+        );
+        assert!((reach - 0.2588).abs() < 1e-3);
+        let contact = Config {
+            sensing: kernel::config::SensingModel::Contact,
+            ..Config::default()
+        };
+        assert_eq!(blocking_reach(&contact), contact.sensing_reach());
+    }
+
+    #[test]
+    fn the_reflection_share_agrees_with_sampling_the_rule() {
+        use rand::{Rng, SeedableRng};
+        let cfg = Config::default();
+        let (cone, m) = (
+            cfg.ir_front_cone_deg.to_radians(),
+            cfg.ir_free_margin_deg.to_radians(),
+        );
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let n = 200_000;
+        let inward = (0..n)
+            .filter(|_| {
+                let g = rng.random_range(-std::f64::consts::FRAC_PI_2..std::f64::consts::FRAC_PI_2);
+                let b = rng.random_range(-cone..cone);
+                let h = b + m + rng.random::<f64>() * (std::f64::consts::TAU - 2.0 * m);
+                (g + h).cos() < 0.0
+            })
+            .count();
+        let sampled = inward as f64 / n as f64;
+        let q = reflected_inwards(&cfg);
+        // Binomial sd at n = 2e5 is ~0.001.
+        assert!(
+            (q - sampled).abs() < 0.005,
+            "quadrature {q}, sampled {sampled}"
+        );
+        let contact = Config {
+            sensing: kernel::config::SensingModel::Contact,
+            ..Config::default()
+        };
+        assert!((reflected_inwards(&contact) - 0.8183).abs() < 1e-4);
+    }
+
+    #[test]
+    fn a_foot_bot_side_step_costs_its_turns() {
+        let cfg = Config::default();
+        // 2 x 40 deg at 2 v / wheel_axis = 1.43 rad/s, one 1 s step, one tick.
+        let expected = 1.0 + 2.0 * 40f64.to_radians() / (2.0 * 0.1 / 0.14) + 0.1;
+        assert!((side_step_cycle(&cfg) - expected).abs() < 1e-12);
+        let contact = Config {
+            sensing: kernel::config::SensingModel::Contact,
+            ..Config::default()
+        };
+        assert_eq!(side_step_cycle(&contact), contact.side_step_time);
+    }
 
     fn encounters() -> Encounters {
         let cfg = Config::default();
@@ -417,12 +593,27 @@ mod tests {
         // Each bounce is a side-step of side_step_time, cut short when it
         // runs into the other neighbour, plus the way back: between half
         // and twice the side-step rate.
-        let cfg = Config::default();
-        let enc = encounters();
+        // That is the contact robot's (`pocket` follows it); the foot-bot
+        // bounces once per side-step cycle, turns included.
+        let cfg = Config {
+            sensing: kernel::config::SensingModel::Contact,
+            wheel_axis: 0.0,
+            ..Config::default()
+        };
+        let enc = Encounters::new(&cfg, &TravelLaws::new(&cfg));
         for n in [3.0, 8.0, 12.0] {
             let r = enc.trapped_rate(n);
             assert!(
                 r > 0.5 / cfg.side_step_time && r < 2.0 / cfg.side_step_time,
+                "n {n}: {r}"
+            );
+        }
+        let foot_bot = Config::default();
+        let enc = encounters();
+        for n in [3.0, 8.0, 12.0] {
+            let r = enc.trapped_rate(n);
+            assert!(
+                (r - 1.0 / side_step_cycle(&foot_bot)).abs() < 1e-12,
                 "n {n}: {r}"
             );
         }

@@ -14,6 +14,7 @@
 
 use crate::encounter::Encounters;
 use crate::geometry::{TickPmf, TravelLaws};
+use crate::harvest::InView;
 use crate::solver::Feedback;
 use crate::trip::{Start, TripLegs};
 use kernel::allocation::{
@@ -33,6 +34,8 @@ struct Streams {
     avoidances: ChaCha8Rng,
     thresholds: ChaCha8Rng,
     traps: ChaCha8Rng,
+    /// Whether an item is in view as a trip starts, and which.
+    in_view: ChaCha8Rng,
 }
 
 impl Streams {
@@ -49,6 +52,7 @@ impl Streams {
             avoidances: stream(4),
             thresholds: stream(5),
             traps: stream(6),
+            in_view: stream(7),
         }
     }
 }
@@ -172,6 +176,59 @@ fn arrival(
     State::Deposit
 }
 
+/// The in-view outcome (capture, delivery ticks) that a uniform `u` below
+/// the chance of any picks, by cumulative probability.
+fn in_view_outcome(in_view: &InView, u: f64) -> (usize, usize) {
+    let mut acc = 0.0;
+    for &(capture, delivery, p) in &in_view.outcomes {
+        acc += p;
+        if u < acc {
+            return (capture, delivery);
+        }
+    }
+    in_view
+        .outcomes
+        .last()
+        .map(|o| (o.0, o.1))
+        .unwrap_or((0, 0))
+}
+
+/// The plan of a trip that searches: out after `exit` ticks, a sighting at
+/// the first tick whose survival falls below `u`, then capture and
+/// delivery; or, at T2, home empty-handed.
+fn search_plan(
+    legs: &TripLegs,
+    exit: usize,
+    unseen: &[f64],
+    u: f64,
+    delivery: &Draw,
+    homing: &Draw,
+    rng: &mut ChaCha8Rng,
+) -> Vec<(usize, Step)> {
+    let sighting = exit + unseen.partition_point(|s| *s >= u);
+    if sighting <= legs.timeout {
+        let delivered = sighting + legs.capture;
+        let home = delivered + delivery.sample(rng);
+        let mut plan = Vec::with_capacity(3);
+        if legs.capture > 0 {
+            plan.push((sighting, Step::To(State::Capture)));
+        }
+        plan.push((delivered, Step::To(State::Delivery)));
+        plan.push((home, Step::AtRim));
+        plan
+    } else {
+        // T2 ends inside the nest (still on the way out, or roaming there):
+        // in at once.
+        let inside = rng.random::<f64>() < legs.homing_inside || exit >= legs.timeout;
+        let home = if inside {
+            (legs.timeout, Step::Arrive)
+        } else {
+            (legs.timeout + homing.sample(rng), Step::AtRim)
+        };
+        vec![(legs.timeout, Step::To(State::Return)), home]
+    }
+}
+
 /// Runs the finite model once with `seed`.
 pub fn run(cfg: &Config, policy: PolicyKind, setup: &Setup, stride: usize, seed: u64) -> FiniteRun {
     let Setup {
@@ -185,6 +242,7 @@ pub fn run(cfg: &Config, policy: PolicyKind, setup: &Setup, stride: usize, seed:
         congestion,
     } = setup;
     let mut rng = Streams::new(seed);
+    let in_view_chance = legs.in_view.chance();
 
     let steps = cfg.mission_steps as usize;
     let stride = stride.max(1);
@@ -360,27 +418,26 @@ pub fn run(cfg: &Config, policy: PolicyKind, setup: &Setup, stride: usize, seed:
                     exiting += 1;
                     exits_ending[(k + exit + 1).min(horizon)] += 1;
                 }
-                // The first tick out whose survival falls below a uniform draw.
+                // Whether an item is in view at once (trips from the rim
+                // only), from its own stream so that the searches' draws are
+                // those they would be without it.
                 let u: f64 = rng.trips.random();
-                let sighting = exit + unseen.partition_point(|s| *s >= u);
-                let plan: Vec<(usize, Step)> = if sighting <= legs.timeout {
-                    let delivered = sighting + legs.capture;
-                    let home = delivered + delivery.sample(&mut rng.trips);
-                    let mut plan = Vec::with_capacity(3);
-                    if legs.capture > 0 {
-                        plan.push((sighting, Step::To(State::Capture)));
+                let seen = match start {
+                    Start::Rim if in_view_chance > 0.0 => {
+                        let w: f64 = rng.in_view.random();
+                        (w < in_view_chance).then_some(w)
                     }
-                    plan.push((delivered, Step::To(State::Delivery)));
-                    plan.push((home, Step::AtRim));
-                    plan
+                    _ => None,
+                };
+                let plan: Vec<(usize, Step)> = if let Some(w) = seen {
+                    let (capture, delivery) = in_view_outcome(&legs.in_view, w);
+                    vec![
+                        (0, Step::To(State::Capture)),
+                        (capture, Step::To(State::Delivery)),
+                        (capture + delivery, Step::AtRim),
+                    ]
                 } else {
-                    let home = if rng.trips.random::<f64>() < legs.homing_inside {
-                        // T2 ends inside the nest: in at once.
-                        (legs.timeout, Step::Arrive)
-                    } else {
-                        (legs.timeout + homing.sample(&mut rng.trips), Step::AtRim)
-                    };
-                    vec![(legs.timeout, Step::To(State::Return)), home]
+                    search_plan(legs, exit, unseen, u, delivery, homing, &mut rng.trips)
                 };
                 counts[State::Wait.index()] -= 1;
                 counts[State::Search.index()] += 1;

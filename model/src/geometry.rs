@@ -187,6 +187,19 @@ pub struct TravelLaws {
     pub seeing_radius: f64,
 }
 
+/// How far inside the rim a robot stands once it has arrived (m): the
+/// foot-bot stops when all its ground sensors see the nest, so its centre
+/// is the sensors' forward offset past the rim (0.063 m); the contact robot
+/// stops on the rim.
+pub fn arrival_depth(cfg: &Config) -> f64 {
+    match cfg.sensing {
+        kernel::config::SensingModel::Ir => {
+            cfg.ground_sensors.iter().map(|g| g[0]).fold(0.0, f64::max)
+        }
+        _ => 0.0,
+    }
+}
+
 impl TravelLaws {
     pub fn new(cfg: &Config) -> Self {
         let dt = cfg.control_period;
@@ -199,12 +212,21 @@ impl TravelLaws {
         // A searcher can see an item once its centre is within the camera
         // range of the item's centre; items lie outside the nest, so the
         // robot "has left" once it is beyond this radius.
-        let seeing = (cfg.nest_radius + cfg.food_radius - cfg.camera_range).max(0.0);
+        // The foot-bot, whose camera sees much farther than the contact
+        // robot's, waits in a ring just inside the rim (`arrival_depth`):
+        // leaving inwards it crosses the nest to the ring's far side before
+        // its search begins (what its camera sees from the ring as it starts
+        // is `harvest::InView`; what it sees across the nest, over a disc
+        // with no items, is neglected).
+        let seeing = match cfg.sensing {
+            kernel::config::SensingModel::Ir => cfg.nest_radius - arrival_depth(cfg),
+            _ => (cfg.nest_radius + cfg.food_radius - cfg.camera_range).max(0.0),
+        };
+        let spot = cfg.nest_radius - arrival_depth(cfg);
 
-        // Robots stop on the rim (their centre has just crossed it) and leave
-        // on a uniform heading.
+        // Robots stop where they arrive and leave on a uniform heading.
         let rim_paths: Vec<f64> = headings()
-            .map(|u| Nest::path_inside([cfg.nest_radius, 0.0], u, seeing))
+            .map(|u| Nest::path_inside([spot, 0.0], u, seeing))
             .collect();
         // The start lattice fills the disc of radius R - r: uniform over it.
         let inner = cfg.nest_radius - cfg.robot_radius;
@@ -232,10 +254,13 @@ impl TravelLaws {
         let mean = |xs: &[f64]| xs.iter().sum::<f64>() / xs.len() as f64;
         TravelLaws {
             exit_rim: TickPmf::from_durations(rim_paths.iter().map(|d| d / v), dt),
-            crossing: TickPmf::from_durations(
-                rim_paths.iter().filter(|d| **d > 0.0).map(|d| d / v),
-                dt,
-            ),
+            // A camera that sees past the far rim (r_c >= R + r_f) leaves no
+            // blind disc to cross.
+            crossing: if rim_paths.iter().any(|d| *d > 0.0) {
+                TickPmf::from_durations(rim_paths.iter().filter(|d| **d > 0.0).map(|d| d / v), dt)
+            } else {
+                TickPmf::fixed(0)
+            },
             exit_start: TickPmf::from_durations(start_paths.iter().map(|d| d / v), dt),
             delivery: TickPmf::from_durations(item_paths.map(|d| d / v), dt),
             homing: TickPmf::from_durations(homing_paths.map(|d| d / v), dt),
@@ -278,14 +303,28 @@ mod tests {
             food_radius: 0.05,
             ..paper()
         };
-        // camera_range = food_radius: a robot sees items once it leaves the nest.
-        let laws = TravelLaws::new(&cfg);
-        let expected = 2.0 * cfg.nest_radius / std::f64::consts::PI;
-        assert!(
-            (laws.exit_path_rim - expected).abs() < 1e-4,
-            "{}",
-            laws.exit_path_rim
-        );
+        // camera_range = food_radius: the contact robot sees items once it
+        // leaves the nest. The foot-bot waits arrival_depth inside the rim
+        // and searches once across the ring it waits on: the same law on
+        // the circle of radius R - depth.
+        for (sensing, radius) in [
+            (kernel::config::SensingModel::Contact, cfg.nest_radius),
+            (
+                kernel::config::SensingModel::Ir,
+                cfg.nest_radius - arrival_depth(&cfg),
+            ),
+        ] {
+            let laws = TravelLaws::new(&Config {
+                sensing,
+                ..cfg.clone()
+            });
+            let expected = 2.0 * radius / std::f64::consts::PI;
+            assert!(
+                (laws.exit_path_rim - expected).abs() < 1e-4,
+                "{sensing:?}: {}",
+                laws.exit_path_rim
+            );
+        }
     }
 
     #[test]

@@ -16,7 +16,7 @@
 //! density is then proportional to 1 / h (docs/model.md §13), depleted near
 //! the nest, which is exactly where the outward leg begins.
 
-use crate::geometry::TravelLaws;
+use crate::geometry::{arrival_depth, TravelLaws};
 use kernel::Config;
 
 /// Grid points per side of the quadrature over the item region.
@@ -50,6 +50,12 @@ pub struct Layout {
     scale: f64,
     radial: f64,
     background: f64,
+    /// Departures per second (each takes the nearest item in view, if any,
+    /// `InView`), and the circle of the spots they leave from, with the
+    /// camera range that reaches from them.
+    departures: f64,
+    spot: f64,
+    camera: f64,
     keep_out: f64,
     uniform: f64,
 }
@@ -76,10 +82,13 @@ impl Layout {
             scale: 0.0,
             radial,
             background,
+            departures: traffic.departures.max(0.0),
+            spot: cfg.nest_radius - arrival_depth(cfg),
+            camera: cfg.camera_range,
             keep_out,
             uniform: cfg.n_food as f64 / area,
         };
-        if radial > 0.0 || background > 0.0 {
+        if radial > 0.0 || background > 0.0 || layout.departures > 0.0 {
             let inverse: f64 = distances
                 .iter()
                 .map(|&d| cell * cell / layout.hazard(d))
@@ -89,9 +98,18 @@ impl Layout {
         layout
     }
 
-    /// Rate at which an item at distance `d` is taken (1/s).
+    /// Rate at which an item at distance `d` is taken (1/s): by the outward
+    /// legs, the roaming searchers, and the departures that see it from
+    /// where they stood. Departures leave from spots uniform on a circle of
+    /// radius R_s; an item at distance d is within camera range r_c of the
+    /// share psi / pi of them, cos psi = (d^2 + R_s^2 - r_c^2) / (2 d R_s),
+    /// and in a harvested band an item in view is nearly always the only
+    /// one, so each of those departures takes it.
     fn hazard(&self, d: f64) -> f64 {
-        self.radial / d + self.background
+        let cos = (d * d + self.spot * self.spot - self.camera * self.camera)
+            / (2.0 * d * self.spot).max(1e-12);
+        let seen_from = cos.clamp(-1.0, 1.0).acos() / std::f64::consts::PI;
+        self.radial / d + self.background + self.departures * seen_from
     }
 
     pub fn density(&self, d: f64) -> f64 {
@@ -102,6 +120,83 @@ impl Layout {
         } else {
             self.scale / self.hazard(d)
         }
+    }
+}
+
+/// Rings and directions of the quadrature around a starting searcher.
+const VIEW_RINGS: usize = 40;
+const VIEW_DIRECTIONS: usize = 90;
+
+/// What a searcher sees the instant its trip starts: robots wait where they
+/// arrived, just inside the rim, so an item within camera range of that
+/// spot is in view at once and the search is over before it began (the
+/// kernel: among items already in range, the nearest). With items a
+/// Poisson field of the harvested density `rho` (`Layout`), the nearest
+/// item is beyond `x` with chance exp(-Lambda(x)), Lambda(x) the expected
+/// items within x of the spot (outside the nest's keep-out and inside the
+/// robot-centre square). Each outcome is a capture (turn from facing the
+/// centre, as the robot arrived, towards the item, at the turning rate;
+/// then drive to touching distance) and a delivery (straight to the rim and
+/// the arrival depth past it), in ticks, with its probability; the chance
+/// of any outcome is 1 - exp(-Lambda(r_c)).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct InView {
+    pub outcomes: Vec<(usize, usize, f64)>,
+}
+
+impl InView {
+    pub fn new(cfg: &Config, laws: &TravelLaws, traffic: Traffic) -> Self {
+        let layout = Layout::new(cfg, laws, traffic);
+        let (dt, v) = (cfg.control_period, cfg.robot_speed);
+        let depth = arrival_depth(cfg);
+        let spot = cfg.nest_radius - depth;
+        let c = cfg.nest_center();
+        let (lo, hi) = (cfg.robot_radius, cfg.arena_side - cfg.robot_radius);
+        let touch = cfg.robot_radius + cfg.food_radius;
+        let omega = cfg.turn_rate();
+        let ticks = |seconds: f64| (seconds / dt).round().max(0.0) as usize;
+        let dr = cfg.camera_range / VIEW_RINGS as f64;
+        let dphi = std::f64::consts::TAU / VIEW_DIRECTIONS as f64;
+        let mut outcomes = Vec::new();
+        let mut seen = 0.0f64; // Lambda at the inner edge of the ring
+        for k in 0..VIEW_RINGS {
+            let rho = (k as f64 + 0.5) * dr;
+            // The ring's cells: expected items, and each one's outcome.
+            let cells: Vec<(f64, usize, usize)> = (0..VIEW_DIRECTIONS)
+                .filter_map(|j| {
+                    let phi = (j as f64 + 0.5) * dphi;
+                    // The spot at (spot, 0) from the centre; phi = 0 points outwards.
+                    let (x, y) = (spot + rho * phi.cos(), rho * phi.sin());
+                    let inside = [x + c[0], y + c[1]];
+                    if inside.iter().any(|q| *q < lo || *q > hi) {
+                        return None;
+                    }
+                    let d = x.hypot(y);
+                    let items = layout.density(d) * rho * dr * dphi;
+                    // Facing the centre (phi = pi): the turn is |phi - pi|.
+                    let turn = (phi - std::f64::consts::PI).abs();
+                    let capture = turn / omega + (rho - touch).max(0.0) / v;
+                    let delivery = ((d - cfg.nest_radius).max(0.0) + depth) / v;
+                    (items > 0.0).then_some((items, ticks(capture), ticks(delivery)))
+                })
+                .collect();
+            let ring: f64 = cells.iter().map(|c| c.0).sum();
+            if ring <= 0.0 {
+                continue;
+            }
+            // Nearest in this ring: beyond the rings inside, not beyond this one.
+            let p = (-seen).exp() - (-(seen + ring)).exp();
+            for (items, capture, delivery) in cells {
+                outcomes.push((capture, delivery, p * items / ring));
+            }
+            seen += ring;
+        }
+        Self { outcomes }
+    }
+
+    /// The chance that an item is in view as the trip starts.
+    pub fn chance(&self) -> f64 {
+        self.outcomes.iter().map(|o| o.2).sum()
     }
 }
 
@@ -199,6 +294,45 @@ impl SearchHazard {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_chance_of_an_item_in_view_is_the_poisson_law_of_the_items_in_view() {
+        // Uniform items (no traffic): Lambda = density x the area of the
+        // camera disc around the spot outside the keep-out, by a fine
+        // Cartesian quadrature independent of InView's polar one.
+        let cfg = Config::default();
+        let laws = TravelLaws::new(&cfg);
+        let view = InView::new(&cfg, &laws, Traffic::default());
+        let layout = Layout::new(&cfg, &laws, Traffic::default());
+        let spot = cfg.nest_radius - arrival_depth(&cfg);
+        let (rc, keep) = (cfg.camera_range, cfg.nest_radius + cfg.food_radius);
+        let n = 800;
+        let h = 2.0 * rc / n as f64;
+        let mut area = 0.0;
+        for i in 0..n {
+            for j in 0..n {
+                let (x, y) = (-rc + (i as f64 + 0.5) * h, -rc + (j as f64 + 0.5) * h);
+                if x * x + y * y < rc * rc && (spot + x).hypot(y) > keep {
+                    area += h * h;
+                }
+            }
+        }
+        let lambda = layout.density(keep + 0.1) * area;
+        let expected = 1.0 - (-lambda).exp();
+        assert!(
+            (view.chance() - expected).abs() < 0.01,
+            "{} against {expected}",
+            view.chance()
+        );
+        // Captures: at most the turn (pi / omega) plus the drive from the
+        // camera's edge; deliveries: at most the camera range plus the depth.
+        let dt = cfg.control_period;
+        let most_capture = (std::f64::consts::PI / cfg.turn_rate() + rc / cfg.robot_speed) / dt;
+        for &(c, d, p) in &view.outcomes {
+            assert!(p >= 0.0 && (c as f64) <= most_capture + 1.0);
+            assert!((d as f64) <= (rc + arrival_depth(&cfg)) / cfg.robot_speed / dt + 1.0);
+        }
+    }
 
     fn setup() -> (Config, TravelLaws) {
         let cfg = Config::default();

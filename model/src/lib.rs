@@ -26,9 +26,12 @@
 //! - [`solver`]: the tick-by-tick equations.
 //! - [`finite`]: the same rates for a finite swarm, sampled.
 //! - [`validation`]: the model beside a simulated ensemble.
+//! - [`targets`]: what the model is held to on every world, and Welch's test.
+//! - [`design`]: the out-of-sample worlds it is judged on.
 
 pub mod classes;
 pub mod dephase;
+pub mod design;
 pub mod encounter;
 pub mod finite;
 pub mod future;
@@ -38,6 +41,7 @@ pub mod noise;
 pub mod pocket;
 pub mod solver;
 pub mod steady;
+pub mod targets;
 pub mod trip;
 pub mod validation;
 

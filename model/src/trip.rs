@@ -8,9 +8,10 @@
 //! law), deposit (`deposit_time`), back in Wait; or, at T2, return empty
 //! (`homing` law) to Wait.
 
-use crate::encounter::Encounters;
+use crate::encounter::{side_step_cycle, Encounters};
+use crate::geometry::arrival_depth;
 use crate::geometry::{TickPmf, TravelLaws};
-use crate::harvest::SearchHazard;
+use crate::harvest::{InView, SearchHazard};
 use crate::solver::Feedback;
 use kernel::world::State;
 use kernel::Config;
@@ -24,6 +25,9 @@ pub struct TripLegs {
     pub exit_start: TickPmf,
     /// Chance of a sighting in each tick out of the nest.
     pub search: SearchHazard,
+    /// An item already in view as a trip from the rim starts: captured and
+    /// delivered at once, no search (outcomes in ticks, `harvest::InView`).
+    pub in_view: InView,
     /// T2 in ticks.
     pub timeout: usize,
     pub capture: usize,
@@ -77,12 +81,21 @@ impl TripLegs {
         let touch = cfg.robot_radius + cfg.food_radius;
         let ticks = |seconds: f64| (seconds / dt).round().max(0.0) as usize;
         // Each side-step of an arrival that slides past the crowd takes
-        // `side_step_time`; the trapped ones are held by the solver.
-        let arrival_delay = enc.per_arrival(fb.standing, fb.trapped) * cfg.side_step_time;
+        // `side_step_time`; the trapped ones are held by the solver. Past
+        // the rim, the foot-bot drives on until its ground sensors are in.
+        let depth_s = arrival_depth(cfg) / cfg.robot_speed;
+        let arrival_delay =
+            enc.per_arrival(fb.standing, fb.trapped) * side_step_cycle(cfg) + depth_s;
+        let mut in_view = InView::new(cfg, laws, fb.traffic);
+        let slide = ticks(arrival_delay - depth_s);
+        for o in &mut in_view.outcomes {
+            o.1 += slide;
+        }
         Self {
             exit_rim: rim_exit(laws, enc.rim_reflection(fb.standing)),
             exit_start: laws.exit_start.clone(),
             search: SearchHazard::new(cfg, laws, fb.traffic),
+            in_view,
             timeout: cfg.t2_steps as usize,
             capture: ticks((cfg.camera_range - touch).max(0.0) / cfg.robot_speed),
             delivery: laws.delivery.delayed(arrival_delay, dt),
@@ -132,9 +145,24 @@ impl TripKernels {
 
     pub fn new(legs: &TripLegs, start: Start) -> Self {
         let exit = legs.exit(start);
+        // Trips from the rim with an item in view skip the search; the rest
+        // search as below (their share `searchers`).
+        let no_view = InView::default();
+        let in_view = match start {
+            Start::Rim => &legs.in_view,
+            Start::Lattice => &no_view,
+        };
+        let searchers = 1.0 - in_view.chance();
         let k2 = legs.timeout;
-        let len =
-            k2 + legs.delivery.p.len().max(legs.homing.p.len()) + legs.capture + legs.deposit + 2;
+        let at_once = in_view
+            .outcomes
+            .iter()
+            .map(|o| o.0 + o.1)
+            .max()
+            .unwrap_or(0);
+        let len = (k2 + legs.delivery.p.len().max(legs.homing.p.len()) + legs.capture).max(at_once)
+            + legs.deposit
+            + 2;
         let out = legs.search.survival(k2);
 
         // Still searching at age a: exited at e and no sighting in (e, a].
@@ -154,6 +182,10 @@ impl TripKernels {
                 .sum();
             *s = out_by + (1.0 - left).max(0.0);
         }
+        for a in 0..len {
+            searching[a] *= searchers;
+            exiting[a] *= searchers;
+        }
         // Sightings at age a in 1..=T2, and the empty-handed rest at T2.
         let mut found = vec![0.0; len];
         for a in 1..=k2 {
@@ -161,6 +193,16 @@ impl TripKernels {
         }
         let timed_out = searching[k2];
         searching[k2] = 0.0;
+        // The items in view at once: into Capture at age 0, out of it and
+        // home at their own times.
+        let mut capture_in = found.clone();
+        let mut grabbed_at_once = vec![0.0; len];
+        let mut home_at_once = vec![0.0; len];
+        for &(capture, delivery, p) in &in_view.outcomes {
+            capture_in[0] += p;
+            grabbed_at_once[capture] += p;
+            home_at_once[capture + delivery] += p;
+        }
 
         let shift = |src: &[f64], by: usize| -> Vec<f64> {
             let mut out = vec![0.0; len];
@@ -193,18 +235,27 @@ impl TripKernels {
             occ
         };
 
-        let delivering = shift(&found, legs.capture);
-        let at_nest_loaded = convolve(&delivering, &legs.delivery);
+        let searched = shift(&found, legs.capture);
+        let mut at_nest_loaded = convolve(&searched, &legs.delivery);
+        let mut delivering = searched;
+        for a in 0..len {
+            delivering[a] += grabbed_at_once[a];
+            at_nest_loaded[a] += home_at_once[a];
+        }
         let credit = shift(&at_nest_loaded, legs.deposit);
+        // At T2, searchers still on their way out are inside the nest; of
+        // the others, the share whose position is inside it too.
+        let still_in = exiting[k2].min(timed_out);
+        let roaming = timed_out - still_in;
         let mut homing_start = vec![0.0; len];
-        homing_start[k2] = timed_out * (1.0 - legs.homing_inside);
+        homing_start[k2] = roaming * (1.0 - legs.homing_inside);
         let at_nest_empty = convolve(&homing_start, &legs.homing);
         let mut empty_inside = vec![0.0; len];
-        empty_inside[k2] = timed_out * legs.homing_inside;
+        empty_inside[k2] = still_in + roaming * legs.homing_inside;
 
         let mut occupancy: [Vec<f64>; 6] = Default::default();
         occupancy[State::Search.index()] = searching;
-        occupancy[State::Capture.index()] = between(&found, &delivering);
+        occupancy[State::Capture.index()] = between(&capture_in, &delivering);
         occupancy[State::Delivery.index()] = between(&delivering, &at_nest_loaded);
         occupancy[State::Deposit.index()] = between(&at_nest_loaded, &credit);
         occupancy[State::Return.index()] = between(&homing_start, &at_nest_empty);
@@ -256,6 +307,7 @@ mod tests {
                 per_tick: vec![0.01],
                 outward_s: 0.0,
             },
+            in_view: InView::default(),
             timeout: 600,
             capture: 2,
             delivery,

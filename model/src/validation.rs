@@ -97,8 +97,13 @@ pub struct Comparison {
     pub E_e_sim: Estimate,
     pub m_v_final_model: f64,
     pub m_v_final_sim: Estimate,
-    /// Per state: time-averaged |model - sim mean| / N_T. For "F": the
-    /// time-averaged |F_model - F_sim| / F_sim after the first 120 s.
+    /// Per state: time-averaged |model - sim mean| / N_T. "F": the
+    /// time-averaged |F_model - F_sim| / F_d after the first 120 s, in
+    /// items, meaningful when F crosses zero (issue 16); "F_relative": the
+    /// same divided by |F_sim| instead (issue 5's, only meaningful where F
+    /// stays well above zero). "V_f", "m_v": |model - sim| / |sim| of the
+    /// measures (eqs. 9 and 11); "E_e": the same for eq. 10 and "E_e_abs"
+    /// its absolute difference (judged instead where |E_e| < 0.1).
     pub errors: BTreeMap<&'static str, f64>,
     /// The rate equations' own curves, one run's course with its clock at
     /// the mean (`model` is these averaged over the runs' clock spread
@@ -113,9 +118,32 @@ pub struct Comparison {
     pub F_finite_mean: Vec<f64>,
     pub V_f_finite: Estimate,
     pub m_v_final_finite: Estimate,
+    pub E_e_finite: Estimate,
+    /// The simulated runs' mean trip, departure to back in the nest (s),
+    /// and share of trips that delivered, beside the model's
+    /// (`rates.mean_trip_s`, `rates.trip_success`): where the model's
+    /// legs and the kernel's robot part ways (docs/model.md §13.5).
+    pub mean_trip_sim: Estimate,
+    pub trip_success_sim: Estimate,
     pub errors_finite: BTreeMap<&'static str, f64>,
     pub rates: crate::solver::Rates,
     pub feedback: crate::solver::Feedback,
+}
+
+impl Comparison {
+    /// Share of the output times after [`F_ERROR_FROM`] at which `pred`
+    /// holds for the ensemble's mean F: how long a world starves
+    /// (`|f| f < 0.0`) or saturates (`|f| f >= F_d - 1.0`).
+    pub fn late_food_share(&self, pred: impl Fn(f64) -> bool) -> f64 {
+        let late: Vec<f64> = self
+            .times
+            .iter()
+            .zip(&self.F_sim_mean)
+            .filter(|(t, _)| **t > F_ERROR_FROM)
+            .map(|(_, f)| *f)
+            .collect();
+        late.iter().filter(|f| pred(**f)).count() as f64 / late.len().max(1) as f64
+    }
 }
 
 /// When the F error starts counting (s): the issue's "after the first 120 s".
@@ -141,6 +169,10 @@ pub(crate) struct RunCurves {
     v_f: f64,
     e_e: f64,
     m_v_final: f64,
+    /// The run's mean trip (s) and share of trips that delivered (kernel
+    /// runs only; the finite version's are NaN).
+    mean_trip: f64,
+    trip_success: f64,
 }
 
 fn simulate(
@@ -175,6 +207,8 @@ fn simulate(
         v_f: res.summary.v_f,
         e_e: res.summary.e_e,
         m_v_final: res.summary.m_v,
+        mean_trip: res.diagnostics.mean_trip(),
+        trip_success: res.diagnostics.success(),
     })
 }
 
@@ -196,15 +230,41 @@ pub fn occupancy_error(curve: &[f64], mean: &[f64], n_total: f64) -> f64 {
     sum / curve.len().max(1) as f64 / n_total
 }
 
-/// Time-averaged |model - sim| / sim of F after [`F_ERROR_FROM`].
-fn late_relative_error(times: &[f64], model: &[f64], sim: &[Estimate]) -> f64 {
+/// Time-averaged |model - sim| / scale(sim) of F after [`F_ERROR_FROM`].
+fn late_error(times: &[f64], model: &[f64], sim: &[Estimate], scale: impl Fn(f64) -> f64) -> f64 {
     let late: Vec<f64> = times
         .iter()
         .zip(model.iter().zip(sim))
         .filter(|(t, _)| **t > F_ERROR_FROM)
-        .map(|(_, (m, e))| (m - e.mean).abs() / e.mean.abs())
+        .map(|(_, (m, e))| (m - e.mean).abs() / scale(e.mean))
         .collect();
     late.iter().sum::<f64>() / late.len().max(1) as f64
+}
+
+/// Both F errors of a curve (see [`Comparison::errors`]).
+fn insert_food_errors(
+    errors: &mut BTreeMap<&'static str, f64>,
+    times: &[f64],
+    model: &[f64],
+    sim: &[Estimate],
+    desired: f64,
+) {
+    errors.insert("F", late_error(times, model, sim, |_| desired));
+    errors.insert("F_relative", late_error(times, model, sim, f64::abs));
+}
+
+/// The measures' errors (see [`Comparison::errors`]).
+fn insert_measure_errors(
+    errors: &mut BTreeMap<&'static str, f64>,
+    v_f: (f64, f64),
+    e_e: (f64, f64),
+    m_v: (f64, f64),
+) {
+    let relative = |(model, sim): (f64, f64)| (model - sim).abs() / sim.abs();
+    errors.insert("V_f", relative(v_f));
+    errors.insert("E_e", relative(e_e));
+    errors.insert("E_e_abs", (e_e.0 - e_e.1).abs());
+    errors.insert("m_v", relative(m_v));
 }
 
 /// Solves the model and simulates `runs` runs, in parallel on the current
@@ -267,6 +327,8 @@ pub fn compare_solution(
                 v_f: f.v_f,
                 e_e: f.e_e,
                 m_v_final: f.m_v_final,
+                mean_trip: f64::NAN,
+                trip_success: f64::NAN,
             }
         })
         .collect();
@@ -290,13 +352,14 @@ pub fn compare_solution(
         hi.insert(s.name(), est.iter().map(|e| e.ci95[1]).collect());
     }
     let food = pointwise(&sims, |r| &r.food);
-    errors.insert(
-        "F",
-        late_relative_error(&solution.times, &solution.food, &food),
-    );
-    errors_in_phase.insert(
-        "F",
-        late_relative_error(&solution.times, &solution.food_in_phase, &food),
+    let (times, desired) = (&solution.times, cfg.desired_food);
+    insert_food_errors(&mut errors, times, &solution.food, &food, desired);
+    insert_food_errors(
+        &mut errors_in_phase,
+        times,
+        &solution.food_in_phase,
+        &food,
+        desired,
     );
     let mut finite_mean = ByState::new();
     let mut errors_finite = BTreeMap::new();
@@ -312,15 +375,30 @@ pub fn compare_solution(
         .iter()
         .map(|e| e.mean)
         .collect();
-    errors_finite.insert(
-        "F",
-        late_relative_error(&solution.times, &finite_food, &food),
-    );
+    insert_food_errors(&mut errors_finite, times, &finite_food, &food, desired);
     let m_v = pointwise(&sims, |r| &r.m_v);
     let per_run =
         |get: fn(&RunCurves) -> f64| Estimate::of(&sims.iter().map(get).collect::<Vec<_>>());
 
     let v_f_finite = Estimate::of(&finite.iter().map(|r| r.v_f).collect::<Vec<_>>());
+    let m_v_finite = Estimate::of(&finite.iter().map(|r| r.m_v_final).collect::<Vec<_>>());
+    let e_e_finite = Estimate::of(&finite.iter().map(|r| r.e_e).collect::<Vec<_>>());
+    let (v_f_sim, e_e_sim) = (per_run(|r| r.v_f), per_run(|r| r.e_e));
+    let m_v_sim = per_run(|r| r.m_v_final);
+    // The model's measures: V_f from its finite version (a fluctuation
+    // measure, docs/model.md §13.4), E_e and m_v from the equations.
+    insert_measure_errors(
+        &mut errors,
+        (v_f_finite.mean, v_f_sim.mean),
+        (solution.e_e, e_e_sim.mean),
+        (solution.m_v_final, m_v_sim.mean),
+    );
+    insert_measure_errors(
+        &mut errors_finite,
+        (v_f_finite.mean, v_f_sim.mean),
+        (e_e_finite.mean, e_e_sim.mean),
+        (m_v_finite.mean, m_v_sim.mean),
+    );
     let comparison = Comparison {
         policy: policy.name(),
         runs,
@@ -339,11 +417,12 @@ pub fn compare_solution(
         m_v_sim_mean: m_v.iter().map(|e| e.mean).collect(),
         V_f_model: v_f_finite.mean,
         V_f_mean_field: solution.v_f,
-        V_f_sim: per_run(|r| r.v_f),
+        V_f_sim: v_f_sim,
         E_e_model: solution.e_e,
-        E_e_sim: per_run(|r| r.e_e),
+        E_e_sim: e_e_sim,
+        E_e_finite: e_e_finite,
         m_v_final_model: solution.m_v_final,
-        m_v_final_sim: per_run(|r| r.m_v_final),
+        m_v_final_sim: m_v_sim,
         errors,
         model_in_phase,
         F_model_in_phase: solution.food_in_phase.clone(),
@@ -352,7 +431,9 @@ pub fn compare_solution(
         finite_mean,
         F_finite_mean: finite_food,
         V_f_finite: v_f_finite,
-        m_v_final_finite: Estimate::of(&finite.iter().map(|r| r.m_v_final).collect::<Vec<_>>()),
+        m_v_final_finite: m_v_finite,
+        mean_trip_sim: per_run(|r| r.mean_trip),
+        trip_success_sim: per_run(|r| r.trip_success),
         errors_finite,
         rates: solution.rates.clone(),
         feedback: solution.feedback,

@@ -7,7 +7,9 @@
 //! `model::validation::compare` exactly as `analysis meanfield` prints it:
 //! - occupancy error per state: the time average (one point per second)
 //!   of |model - ensemble mean| / N_T;
-//! - F error: the time average after t = 120 s of |F_model - F_mean| / F_mean;
+//! - F error: the time average after t = 120 s of |F_model - F_mean| / F_mean
+//!   (`errors["F_relative"]`; issue 16's error in items is judged on the
+//!   design, `meanfield_design.rs`);
 //! - V_f: the model's eq. 9 (a measure of each run's fluctuations, which
 //!   the model takes from its finite version: docs/model.md §13.4) against
 //!   the ensemble's Student-t 99 % interval;
@@ -24,8 +26,8 @@
 //! The tests below assert every criterion in every cell.
 
 use kernel::{Config, PolicyKind};
+use model::targets::welch_p;
 use model::validation::{compare, occupancy_error, Comparison};
-use statrs::distribution::{ContinuousCDF, StudentsT};
 use std::sync::OnceLock;
 use swarm_tests::fixture;
 
@@ -77,15 +79,6 @@ fn cell(fixture: &str, policy: PolicyKind) -> &'static Comparison {
         .comparison
 }
 
-/// Two-sided Welch p-value for the difference of two means.
-fn welch_p(a: &model::validation::Estimate, b: &model::validation::Estimate) -> f64 {
-    let (va, vb) = (a.sd * a.sd / a.n as f64, b.sd * b.sd / b.n as f64);
-    let t = (a.mean - b.mean) / (va + vb).sqrt();
-    let df = (va + vb).powi(2) / (va * va / (a.n as f64 - 1.0) + vb * vb / (b.n as f64 - 1.0));
-    let dist = StudentsT::new(0.0, 1.0, df).expect("df > 0");
-    2.0 * (1.0 - dist.cdf(t.abs()))
-}
-
 /// Which occupancy error: (fixture, policy, version, state).
 type Key = (&'static str, &'static str, &'static str, &'static str);
 
@@ -130,7 +123,7 @@ fn food_within_fifteen_percent_after_two_minutes() {
             ("in phase", &c.comparison.errors_in_phase),
             ("finite", &c.comparison.errors_finite),
         ] {
-            let e = errors["F"];
+            let e = errors["F_relative"];
             assert!(
                 e <= FOOD,
                 "{} {} F ({which}): {e:.3} > {FOOD}",

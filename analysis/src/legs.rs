@@ -1,0 +1,366 @@
+//! `analysis legs`: where a trip's time goes, from the kernel's traces.
+//!
+//! Every robot's timeline is a chain of trace segments, each a straight
+//! motion (or an in-place turn) in one state, so the time a state spends
+//! inside the nest disc, in the rim band beyond it (`metrics::RIM_BAND`)
+//! and farther out is exact: the roots of |p0 + v t - c|^2 = rho^2 on each
+//! segment. Per trip (Wait -> Search to back in Wait) it reports, by state
+//! and zone, the time, the part of it spent rotating in place, and the
+//! avoidances; and, apart, how long searchers stay inside the nest on the
+//! trips that brought an item and on those that did not. Beside it, the
+//! mean-field model's trip (its mean legs). This is the decomposition the
+//! model's legs are derived against (docs/model.md §13.6).
+
+use crate::cli::LegsArgs;
+use crate::config_file::load_config_single;
+use crate::error::CliError;
+use kernel::metrics::RIM_BAND;
+use kernel::trace::{EventKind, Record, TraceSink};
+use kernel::world::State;
+use kernel::{Config, RunOptions};
+use rayon::prelude::*;
+
+/// Zones by distance from the nest centre.
+const ZONES: [&str; 3] = ["nest", "rim band", "outside"];
+
+/// Sums over the trips of some runs.
+#[derive(Clone, Debug, Default)]
+struct Tally {
+    /// [state][zone]: seconds, seconds rotating, avoidances.
+    time: [[f64; 3]; 6],
+    rotating: [[f64; 3]; 6],
+    avoid: [[u64; 3]; 6],
+    trips_ok: u64,
+    trips_failed: u64,
+    /// Searching inside the nest, summed over successful and failed trips,
+    /// and the successful trips' values (for the median).
+    search_in_nest_ok: Vec<f64>,
+    search_in_nest_failed: f64,
+    trip_time_ok: f64,
+    trip_time_failed: f64,
+}
+
+impl Tally {
+    fn add(&mut self, o: &Tally) {
+        for s in 0..6 {
+            for z in 0..3 {
+                self.time[s][z] += o.time[s][z];
+                self.rotating[s][z] += o.rotating[s][z];
+                self.avoid[s][z] += o.avoid[s][z];
+            }
+        }
+        self.trips_ok += o.trips_ok;
+        self.trips_failed += o.trips_failed;
+        self.search_in_nest_ok
+            .extend_from_slice(&o.search_in_nest_ok);
+        self.search_in_nest_failed += o.search_in_nest_failed;
+        self.trip_time_ok += o.trip_time_ok;
+        self.trip_time_failed += o.trip_time_failed;
+    }
+}
+
+/// One robot's trip so far.
+#[derive(Clone, Copy, Debug, Default)]
+struct Trip {
+    on: bool,
+    loaded: bool,
+    search_in_nest: f64,
+    length: f64,
+}
+
+/// A trace sink that keeps the tally, not the records.
+struct LegSink {
+    centre: [f64; 2],
+    radii: [f64; 2],
+    tally: Tally,
+    trips: Vec<Trip>,
+    /// Each robot's last segment (p0, v, t0, state), for where an
+    /// avoidance happened.
+    last: Vec<([f64; 2], [f64; 2], f64, State)>,
+}
+
+impl LegSink {
+    fn new(cfg: &Config) -> Self {
+        Self {
+            centre: cfg.nest_center(),
+            radii: [cfg.nest_radius, cfg.nest_radius + RIM_BAND],
+            tally: Tally::default(),
+            trips: vec![Trip::default(); cfg.n_robots],
+            last: vec![([0.0; 2], [0.0; 2], 0.0, State::Wait); cfg.n_robots],
+        }
+    }
+
+    fn zone_of(&self, p: [f64; 2]) -> usize {
+        let d = (p[0] - self.centre[0]).hypot(p[1] - self.centre[1]);
+        self.radii.iter().filter(|r| d >= **r).count()
+    }
+
+    /// Time within distance `rho` of the centre along p0 + v t, t in [0, dur].
+    fn time_within(&self, p0: [f64; 2], v: [f64; 2], dur: f64, rho: f64) -> f64 {
+        let (x, y) = (p0[0] - self.centre[0], p0[1] - self.centre[1]);
+        let a = v[0] * v[0] + v[1] * v[1];
+        let b = x * v[0] + y * v[1];
+        let c = x * x + y * y - rho * rho;
+        if a == 0.0 {
+            return if c < 0.0 { dur } else { 0.0 };
+        }
+        let disc = b * b - a * c;
+        if disc <= 0.0 {
+            return 0.0;
+        }
+        let root = disc.sqrt();
+        let (t1, t2) = ((-b - root) / a, (-b + root) / a);
+        (t2.min(dur) - t1.max(0.0)).max(0.0)
+    }
+
+    fn segment(&mut self, s: &kernel::trace::Segment) {
+        let dur = s.t1 - s.t0;
+        let state = s.state;
+        let i = state.index();
+        let prev = self.last[s.robot].3;
+        self.last[s.robot] = (s.p0, s.v, s.t0, state);
+        let trip = &mut self.trips[s.robot];
+        if state == State::Search && prev == State::Wait {
+            *trip = Trip {
+                on: true,
+                ..Trip::default()
+            };
+        }
+        if state == State::Wait && prev != State::Wait && trip.on {
+            let t = *trip;
+            if t.loaded {
+                self.tally.trips_ok += 1;
+                self.tally.search_in_nest_ok.push(t.search_in_nest);
+                self.tally.trip_time_ok += t.length;
+            } else {
+                self.tally.trips_failed += 1;
+                self.tally.search_in_nest_failed += t.search_in_nest;
+                self.tally.trip_time_failed += t.length;
+            }
+            *trip = Trip::default();
+        }
+        if dur <= 0.0 {
+            return;
+        }
+        let inner = self.time_within(s.p0, s.v, dur, self.radii[0]);
+        let band = self.time_within(s.p0, s.v, dur, self.radii[1]) - inner;
+        let split = [inner, band.max(0.0), (dur - inner - band.max(0.0)).max(0.0)];
+        let rotating = s.omega.unwrap_or(0.0) != 0.0;
+        for (z, t) in split.iter().enumerate() {
+            self.tally.time[i][z] += t;
+            if rotating {
+                self.tally.rotating[i][z] += t;
+            }
+        }
+        let trip = &mut self.trips[s.robot];
+        if trip.on && state.is_mobile() {
+            trip.length += dur;
+            if state == State::Delivery {
+                trip.loaded = true;
+            }
+            if state == State::Search {
+                trip.search_in_nest += inner;
+            }
+        }
+        if trip.on && state == State::Deposit {
+            trip.length += dur;
+        }
+    }
+
+    fn avoidance(&mut self, robot: usize, t: f64) {
+        let (p0, v, t0, state) = self.last[robot];
+        let p = [p0[0] + v[0] * (t - t0), p0[1] + v[1] * (t - t0)];
+        let z = self.zone_of(p);
+        self.tally.avoid[state.index()][z] += 1;
+    }
+}
+
+impl TraceSink for LegSink {
+    fn enabled(&self) -> bool {
+        true
+    }
+
+    fn write(&mut self, record: &Record) {
+        match record {
+            Record::Segment(s) => self.segment(s),
+            Record::Event(e) if e.kind == EventKind::Avoid => {
+                if let Some(robot) = e.robot {
+                    self.avoidance(robot, e.t);
+                }
+            }
+            _ => {}
+        }
+    }
+}
+
+/// The `legs` command.
+pub fn command(args: &LegsArgs) -> Result<(), CliError> {
+    let mut cfg = load_config_single(&args.config, &args.set)?;
+    if let Some(name) = &args.world {
+        let worlds = model::design::worlds(&cfg);
+        cfg = worlds
+            .into_iter()
+            .find(|w| &w.name == name)
+            .ok_or_else(|| {
+                CliError::Input(format!(
+                    "--world: no world '{name}' in the design (lhs-01..lhs-{:02}, starve, saturate)",
+                    model::design::DRAWN
+                ))
+            })?
+            .cfg;
+    }
+    crate::study::set_threads(args.threads)?;
+    let policy = args.policy;
+    let pb = crate::progress::runs(args.runs, args.quiet);
+    let tallies: Vec<Tally> = (0..args.runs)
+        .into_par_iter()
+        .map(|r| {
+            let seed = args.first_seed + r;
+            let mut sink = LegSink::new(&cfg);
+            let res = kernel::run_policy(&cfg, policy, seed, &mut sink, RunOptions::default());
+            pb.inc(1);
+            res.map(|_| sink.tally)
+                .map_err(|e| CliError::Failed(format!("seed {seed}: {e}")))
+        })
+        .collect::<Result<_, _>>()?;
+    pb.finish_and_clear();
+    let mut total = Tally::default();
+    for t in &tallies {
+        total.add(t);
+    }
+    let solution = model::solve(&cfg, policy, model::Options::default());
+    print!("{}", report(&cfg, args, &total, &solution.rates));
+    Ok(())
+}
+
+fn report(cfg: &Config, args: &LegsArgs, t: &Tally, rates: &model::solver::Rates) -> String {
+    let trips = (t.trips_ok + t.trips_failed).max(1) as f64;
+    let mut out = format!(
+        "{} {}: {} runs (seeds {}..{}), {} trips ended, {:.3} delivered; zones: nest (d < {:.2} m), rim band (< {:.2} m), outside\n",
+        args.world.as_deref().unwrap_or("config"),
+        policy_name(args),
+        args.runs,
+        args.first_seed,
+        args.first_seed + args.runs - 1,
+        t.trips_ok + t.trips_failed,
+        t.trips_ok as f64 / trips,
+        cfg.nest_radius,
+        cfg.nest_radius + RIM_BAND
+    );
+    out += &format!(
+        "per trip: seconds (of which rotating) and avoidances\n{:<10}",
+        "state"
+    );
+    for z in ZONES {
+        out += &format!("{:>26}", z);
+    }
+    out += &format!("{:>10}\n", "total s");
+    for s in State::ALL.iter().skip(1) {
+        let i = s.index();
+        out += &format!("{:<10}", s.name());
+        for z in 0..3 {
+            out += &format!(
+                "{:>9.2} s ({:>5.2}) {:>5.2} av",
+                t.time[i][z] / trips,
+                t.rotating[i][z] / trips,
+                t.avoid[i][z] as f64 / trips
+            );
+        }
+        out += &format!("{:>10.2}\n", t.time[i].iter().sum::<f64>() / trips);
+    }
+    let mut ok = t.search_in_nest_ok.clone();
+    ok.sort_by(f64::total_cmp);
+    let pct = |q: f64| {
+        ok.get(((ok.len() as f64 - 1.0) * q) as usize)
+            .copied()
+            .unwrap_or(0.0)
+    };
+    out += &format!(
+        "searching inside the nest: delivered trips mean {:.2} s (median {:.2}, 90th percentile {:.2}), trip {:.1} s; empty trips mean {:.2} s, trip {:.1} s\n",
+        ok.iter().sum::<f64>() / ok.len().max(1) as f64,
+        pct(0.5),
+        pct(0.9),
+        t.trip_time_ok / t.trips_ok.max(1) as f64,
+        t.search_in_nest_failed / t.trips_failed.max(1) as f64,
+        t.trip_time_failed / t.trips_failed.max(1) as f64
+    );
+    out += &format!(
+        "model: trip {:.1} s, delivered {:.3}; legs: exit {:.1} s (first trip {:.1} s), delivery {:.1} s, homing {:.1} s, sliding at the rim {:.2} s, {:.1} % of arrivals trapped for {:.1} s\n",
+        rates.mean_trip_s,
+        rates.trip_success,
+        rates.exit_rim_s,
+        rates.exit_start_s,
+        rates.delivery_s,
+        rates.homing_s,
+        rates.arrival_delay_s,
+        100.0 * rates.trapped_share,
+        rates.trap_s
+    );
+    out
+}
+
+fn policy_name(args: &LegsArgs) -> &'static str {
+    args.policy.name()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sink() -> LegSink {
+        LegSink::new(&Config::default())
+    }
+
+    #[test]
+    fn time_within_a_circle_is_exact() {
+        let s = sink();
+        let c = s.centre;
+        // Straight through the centre at 0.1 m/s from 1 m away: inside
+        // radius 0.75 from t = 2.5 s to 17.5 s.
+        let p0 = [c[0] - 1.0, c[1]];
+        let t = s.time_within(p0, [0.1, 0.0], 30.0, 0.75);
+        assert!((t - 15.0).abs() < 1e-12, "{t}");
+        // Cut short by the segment's end, and a chord 0.6 m off centre:
+        // half-length sqrt(0.75^2 - 0.6^2) = 0.45 m.
+        assert!((s.time_within(p0, [0.1, 0.0], 10.0, 0.75) - 7.5).abs() < 1e-12);
+        let off = [c[0] - 1.0, c[1] + 0.6];
+        assert!((s.time_within(off, [0.1, 0.0], 30.0, 0.75) - 9.0).abs() < 1e-9);
+        // Standing still: all or nothing.
+        assert_eq!(s.time_within(c, [0.0, 0.0], 4.0, 0.75), 4.0);
+        assert_eq!(s.time_within(p0, [0.0, 0.0], 4.0, 0.75), 0.0);
+        // A miss.
+        let far = [c[0] - 1.0, c[1] + 0.8];
+        assert_eq!(s.time_within(far, [0.1, 0.0], 30.0, 0.75), 0.0);
+    }
+
+    #[test]
+    fn the_tally_accounts_for_every_second_of_a_run() {
+        // The zones split each state's time without loss: their sum is the
+        // kernel's own state time (Diagnostics), to rounding.
+        let cfg = Config::default();
+        let mut s = LegSink::new(&cfg);
+        let res = kernel::run_policy(
+            &cfg,
+            kernel::PolicyKind::Rtsm,
+            3,
+            &mut s,
+            RunOptions::default(),
+        )
+        .expect("runs");
+        for st in State::ALL {
+            let i = st.index();
+            let ours: f64 = s.tally.time[i].iter().sum();
+            let kernel = res.diagnostics.state_time[i];
+            assert!(
+                (ours - kernel).abs() <= 1e-6 * kernel.max(1.0),
+                "{}: {ours} against {kernel}",
+                st.name()
+            );
+        }
+        let avoided: u64 = s.tally.avoid.iter().flatten().sum();
+        let counted: u64 = res.diagnostics.avoid_by_state.iter().sum();
+        assert_eq!(avoided, counted);
+        let trips = s.tally.trips_ok + s.tally.trips_failed;
+        assert!(trips > 0 && trips <= res.diagnostics.trips_ended);
+    }
+}
