@@ -210,6 +210,36 @@ pub fn reflected_inwards(cfg: &Config) -> f64 {
     sum / (N * N) as f64
 }
 
+/// Seconds a searcher turned back by the standing crowd spends rotating
+/// to its new heading: none for the contact robot (it turns at once); for
+/// the foot-bot the rotation to a heading uniform over the free ones (all
+/// but the margin either side of the lit ray, at a bearing uniform over
+/// the front cone), the shorter way round, at the turning rate.
+pub fn reflection_turn_s(cfg: &Config) -> f64 {
+    if cfg.sensing != kernel::config::SensingModel::Ir {
+        return 0.0;
+    }
+    const N: usize = 200;
+    let (cone, margin) = (
+        cfg.ir_front_cone_deg.to_radians(),
+        cfg.ir_free_margin_deg.to_radians(),
+    );
+    let free = std::f64::consts::TAU - 2.0 * margin;
+    if free <= 0.0 {
+        return 0.0;
+    }
+    let mut sum = 0.0;
+    for j in 0..N {
+        let b = -cone + 2.0 * cone * (j as f64 + 0.5) / N as f64;
+        for k in 0..N {
+            let h =
+                (b + margin + free * (k as f64 + 0.5) / N as f64).rem_euclid(std::f64::consts::TAU);
+            sum += h.min(std::f64::consts::TAU - h);
+        }
+    }
+    sum / (N * N) as f64 / cfg.turn_rate()
+}
+
 impl Encounters {
     pub fn new(cfg: &Config, laws: &TravelLaws) -> Self {
         let width = 2.0 * blocking_reach(cfg);
@@ -486,6 +516,22 @@ mod tests {
             .count();
         let sampled = inward as f64 / n as f64;
         let q = reflected_inwards(&cfg);
+        // The turn to the new heading, the shorter way round.
+        let turned: f64 = (0..n)
+            .map(|_| {
+                let b = rng.random_range(-cone..cone);
+                let h = (b + m + rng.random::<f64>() * (std::f64::consts::TAU - 2.0 * m))
+                    .rem_euclid(std::f64::consts::TAU);
+                h.min(std::f64::consts::TAU - h)
+            })
+            .sum::<f64>()
+            / n as f64
+            / cfg.turn_rate();
+        let t = reflection_turn_s(&cfg);
+        assert!(
+            (t - turned).abs() < 0.01,
+            "quadrature {t} s, sampled {turned} s"
+        );
         // Binomial sd at n = 2e5 is ~0.001.
         assert!(
             (q - sampled).abs() < 0.005,
@@ -496,6 +542,7 @@ mod tests {
             ..Config::default()
         };
         assert!((reflected_inwards(&contact) - 0.8183).abs() < 1e-4);
+        assert_eq!(reflection_turn_s(&contact), 0.0);
     }
 
     #[test]

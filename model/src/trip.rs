@@ -8,7 +8,7 @@
 //! law), deposit (`deposit_time`), back in Wait; or, at T2, return empty
 //! (`homing` law) to Wait.
 
-use crate::encounter::{side_step_cycle, Encounters};
+use crate::encounter::{reflection_turn_s, side_step_cycle, Encounters};
 use crate::geometry::arrival_depth;
 use crate::geometry::{TickPmf, TravelLaws};
 use crate::harvest::{InView, SearchHazard};
@@ -44,10 +44,13 @@ pub struct TripLegs {
 /// heading was chosen clear of their neighbours); robots heading inwards
 /// cross the nest and meet the standing crowd on the far rim, which sends
 /// each attempt back across with chance `reflect`
-/// (`encounter::rim_reflection`).
-fn rim_exit(laws: &TravelLaws, reflect: f64) -> TickPmf {
+/// (`encounter::rim_reflection`) after a turn of `turn_s`
+/// (`encounter::reflection_turn_s`).
+fn rim_exit(laws: &TravelLaws, reflect: f64, turn_s: f64, dt: f64) -> TickPmf {
     let out_at_once = laws.exit_rim.p[0];
-    let across = laws.crossing.retried(&laws.crossing, reflect);
+    // Each time it is sent back it first turns (the foot-bot: in place).
+    let again = laws.crossing.delayed(turn_s, dt);
+    let across = laws.crossing.retried(&again, reflect);
     let mut p: Vec<f64> = across.p.iter().map(|x| x * (1.0 - out_at_once)).collect();
     p[0] += out_at_once;
     TickPmf { p }
@@ -92,7 +95,12 @@ impl TripLegs {
             o.1 += slide;
         }
         Self {
-            exit_rim: rim_exit(laws, enc.rim_reflection(fb.standing)),
+            exit_rim: rim_exit(
+                laws,
+                enc.rim_reflection(fb.standing),
+                reflection_turn_s(cfg),
+                dt,
+            ),
             exit_start: laws.exit_start.clone(),
             search: SearchHazard::new(cfg, laws, fb.traffic),
             in_view,
