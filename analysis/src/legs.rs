@@ -32,8 +32,8 @@ struct Tally {
     avoid: [[u64; 3]; 6],
     trips_ok: u64,
     trips_failed: u64,
-    /// Searching inside the nest, summed over successful and failed trips,
-    /// and the successful trips' values (for the median).
+    /// Searching inside the nest: each delivered trip's (for the median),
+    /// and the sum over the empty ones.
     search_in_nest_ok: Vec<f64>,
     search_in_nest_failed: f64,
     trip_time_ok: f64,
@@ -201,12 +201,7 @@ pub fn command(args: &LegsArgs) -> Result<(), CliError> {
         cfg = worlds
             .into_iter()
             .find(|w| &w.name == name)
-            .ok_or_else(|| {
-                CliError::Input(format!(
-                    "--world: no world '{name}' in the design (lhs-01..lhs-{:02}, starve, saturate)",
-                    model::design::DRAWN
-                ))
-            })?
+            .ok_or_else(|| crate::meanfield::unknown_world(name))?
             .cfg;
     }
     crate::study::set_threads(args.threads)?;
@@ -238,7 +233,7 @@ fn report(cfg: &Config, args: &LegsArgs, t: &Tally, rates: &model::solver::Rates
     let mut out = format!(
         "{} {}: {} runs (seeds {}..{}), {} trips ended, {:.3} delivered; zones: nest (d < {:.2} m), rim band (< {:.2} m), outside\n",
         args.world.as_deref().unwrap_or("config"),
-        policy_name(args),
+        args.policy.name(),
         args.runs,
         args.first_seed,
         args.first_seed + args.runs - 1,
@@ -297,10 +292,6 @@ fn report(cfg: &Config, args: &LegsArgs, t: &Tally, rates: &model::solver::Rates
         rates.trap_s
     );
     out
-}
-
-fn policy_name(args: &LegsArgs) -> &'static str {
-    args.policy.name()
 }
 
 #[cfg(test)]

@@ -263,6 +263,14 @@ struct DesignCell {
     trip_success_sim: f64,
 }
 
+/// The error for a `--world` the design does not have.
+pub fn unknown_world(name: &str) -> CliError {
+    CliError::Input(format!(
+        "--world: no world '{name}' in the design (lhs-01..lhs-{:02}, starve, saturate)",
+        model::design::DRAWN
+    ))
+}
+
 fn design_command(
     args: &MeanfieldArgs,
     base: &Config,
@@ -276,10 +284,7 @@ fn design_command(
             .iter()
             .find(|w| !worlds.iter().any(|x| &x.name == *w))
         {
-            return Err(CliError::Input(format!(
-                "--world: no world '{bad}' in the design (lhs-01..lhs-{:02}, starve, saturate)",
-                model::design::DRAWN
-            )));
+            return Err(unknown_world(bad));
         }
         worlds.retain(|w| args.worlds.contains(&w.name));
     }
@@ -304,7 +309,7 @@ fn design_command(
                 &pb,
             )
             .map_err(|e| CliError::Failed(format!("world {}, {policy}: {e}", w.name)))?;
-            let desired = w.cfg.desired_food;
+            let shares = model::design::FoodShares::of(&c, w.cfg.desired_food);
             cells.push(DesignCell {
                 world: w.name.clone(),
                 policy: policy.name(),
@@ -317,9 +322,9 @@ fn design_command(
                 E_e_sim: c.E_e_sim.clone(),
                 m_v_model: c.m_v_final_model,
                 m_v_sim: c.m_v_final_sim.clone(),
-                F_below_zero_share: c.late_food_share(|f| f < 0.0),
-                F_at_desired_share: c.late_food_share(|f| f >= desired - 1.0),
-                regime: model::design::Regime::of(&c, desired),
+                F_below_zero_share: shares.below_zero,
+                F_at_desired_share: shares.at_desired,
+                regime: shares.regime(),
                 mean_trip_model_s: c.rates.mean_trip_s,
                 mean_trip_sim_s: c.mean_trip_sim.mean,
                 trip_success_model: c.rates.trip_success,

@@ -32,7 +32,7 @@ use serde::Serialize;
 pub const STARVING_SHARE: f64 = 0.25;
 pub const SATURATED_SHARE: f64 = 0.90;
 
-/// Where a world's ensemble sits (see [`STARVING_SHARE`]).
+/// Where a world's ensemble sits ([`FoodShares::regime`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Regime {
@@ -41,17 +41,35 @@ pub enum Regime {
     Between,
 }
 
-impl Regime {
+/// What a world's regime is judged on: the shares of the output times
+/// after 120 s at which the ensemble's mean F is below zero, and within one
+/// item of F_d or above.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct FoodShares {
+    pub below_zero: f64,
+    pub at_desired: f64,
+}
+
+impl FoodShares {
     pub fn of(c: &Comparison, desired_food: f64) -> Self {
-        if c.late_food_share(|f| f < 0.0) >= STARVING_SHARE {
+        Self {
+            below_zero: c.late_food_share(|f| f < 0.0),
+            at_desired: c.late_food_share(|f| f >= desired_food - 1.0),
+        }
+    }
+
+    pub fn regime(self) -> Regime {
+        if self.below_zero >= STARVING_SHARE {
             Regime::Starving
-        } else if c.late_food_share(|f| f >= desired_food - 1.0) >= SATURATED_SHARE {
+        } else if self.at_desired >= SATURATED_SHARE {
             Regime::Saturated
         } else {
             Regime::Between
         }
     }
+}
 
+impl Regime {
     pub fn name(self) -> &'static str {
         match self {
             Regime::Starving => "starving",

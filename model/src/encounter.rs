@@ -181,33 +181,23 @@ pub fn reflected_inwards(cfg: &Config) -> f64 {
         return 1.0 - (std::f64::consts::FRAC_PI_2 - 1.0) / std::f64::consts::PI;
     }
     const N: usize = 60;
-    let (cone, margin) = (
-        cfg.ir_front_cone_deg.to_radians(),
-        cfg.ir_free_margin_deg.to_radians(),
-    );
     let (pi, half) = (std::f64::consts::PI, std::f64::consts::FRAC_PI_2);
-    let free = std::f64::consts::TAU - 2.0 * margin;
-    if free <= 0.0 {
-        return 1.0;
-    }
-    let mut sum = 0.0;
-    for i in 0..N {
-        let g = -half + pi * (i as f64 + 0.5) / N as f64;
-        for j in 0..N {
-            let b = -cone + 2.0 * cone * (j as f64 + 0.5) / N as f64;
-            let inward = (0..N)
-                .filter(|k| {
-                    // Free headings: from b + m round to b + 2 pi - m.
-                    let h = b + margin + free * (*k as f64 + 0.5) / N as f64;
-                    let a = (g + h).rem_euclid(std::f64::consts::TAU);
-                    let a = if a > pi { a - std::f64::consts::TAU } else { a };
-                    a.abs() > half
-                })
-                .count();
-            sum += inward as f64 / N as f64;
-        }
-    }
-    sum / (N * N) as f64
+    let inward: f64 = (0..N)
+        .map(|i| {
+            let g = -half + pi * (i as f64 + 0.5) / N as f64;
+            over_free_headings(cfg, N, |h| {
+                let a = (g + h).rem_euclid(std::f64::consts::TAU);
+                let a = if a > pi { a - std::f64::consts::TAU } else { a };
+                if a.abs() > half {
+                    1.0
+                } else {
+                    0.0
+                }
+            })
+            .unwrap_or(1.0)
+        })
+        .sum();
+    inward / N as f64
 }
 
 /// Seconds a searcher turned back by the standing crowd spends rotating
@@ -219,25 +209,37 @@ pub fn reflection_turn_s(cfg: &Config) -> f64 {
     if cfg.sensing != kernel::config::SensingModel::Ir {
         return 0.0;
     }
-    const N: usize = 200;
+    let tau = std::f64::consts::TAU;
+    let turn = over_free_headings(cfg, 200, |h| {
+        let h = h.rem_euclid(tau);
+        h.min(tau - h)
+    });
+    turn.unwrap_or(0.0) / cfg.turn_rate()
+}
+
+/// The mean of `f(h)` over the foot-bot's new heading h (relative to its
+/// old one) after an avoidance: uniform over the free headings, all but
+/// those within the free margin of the lit ray, whose bearing is uniform
+/// over the front cone. Midpoint rule, `n` points each way; `None` when
+/// the margin leaves no free heading.
+fn over_free_headings(cfg: &Config, n: usize, f: impl Fn(f64) -> f64) -> Option<f64> {
     let (cone, margin) = (
         cfg.ir_front_cone_deg.to_radians(),
         cfg.ir_free_margin_deg.to_radians(),
     );
     let free = std::f64::consts::TAU - 2.0 * margin;
     if free <= 0.0 {
-        return 0.0;
+        return None;
     }
     let mut sum = 0.0;
-    for j in 0..N {
-        let b = -cone + 2.0 * cone * (j as f64 + 0.5) / N as f64;
-        for k in 0..N {
-            let h =
-                (b + margin + free * (k as f64 + 0.5) / N as f64).rem_euclid(std::f64::consts::TAU);
-            sum += h.min(std::f64::consts::TAU - h);
+    for j in 0..n {
+        let b = -cone + 2.0 * cone * (j as f64 + 0.5) / n as f64;
+        for k in 0..n {
+            // Free headings: from b + m round to b + 2 pi - m.
+            sum += f(b + margin + free * (k as f64 + 0.5) / n as f64);
         }
     }
-    sum / (N * N) as f64 / cfg.turn_rate()
+    Some(sum / (n * n) as f64)
 }
 
 impl Encounters {

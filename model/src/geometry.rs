@@ -218,11 +218,11 @@ impl TravelLaws {
         // its search begins (what its camera sees from the ring as it starts
         // is `harvest::InView`; what it sees across the nest, over a disc
         // with no items, is neglected).
+        let spot = cfg.nest_radius - arrival_depth(cfg);
         let seeing = match cfg.sensing {
-            kernel::config::SensingModel::Ir => cfg.nest_radius - arrival_depth(cfg),
+            kernel::config::SensingModel::Ir => spot,
             _ => (cfg.nest_radius + cfg.food_radius - cfg.camera_range).max(0.0),
         };
-        let spot = cfg.nest_radius - arrival_depth(cfg);
 
         // Robots stop where they arrive and leave on a uniform heading.
         let rim_paths: Vec<f64> = headings()

@@ -145,8 +145,8 @@ pub struct InView {
 }
 
 impl InView {
-    pub fn new(cfg: &Config, laws: &TravelLaws, traffic: Traffic) -> Self {
-        let layout = Layout::new(cfg, laws, traffic);
+    /// What is in view with the items laid out as `layout`.
+    pub fn new(cfg: &Config, layout: &Layout) -> Self {
         let (dt, v) = (cfg.control_period, cfg.robot_speed);
         let depth = arrival_depth(cfg);
         let spot = cfg.nest_radius - depth;
@@ -212,10 +212,15 @@ pub struct SearchHazard {
 
 impl SearchHazard {
     pub fn new(cfg: &Config, laws: &TravelLaws, traffic: Traffic) -> Self {
+        Self::with_layout(cfg, laws, &Layout::new(cfg, laws, traffic))
+    }
+
+    /// The hazard with the items laid out as `layout` (built once by a
+    /// caller that needs it for `InView` too: it is a grid quadrature).
+    pub fn with_layout(cfg: &Config, laws: &TravelLaws, layout: &Layout) -> Self {
         let dt = cfg.control_period;
         let v = cfg.robot_speed;
         let sweep = 2.0 * cfg.camera_range * v;
-        let layout = Layout::new(cfg, laws, traffic);
         let roam = uniform_rate(cfg, laws);
         let legs: Vec<f64> = (0..HEADINGS)
             .map(|k| {
@@ -302,8 +307,8 @@ mod tests {
         // Cartesian quadrature independent of InView's polar one.
         let cfg = Config::default();
         let laws = TravelLaws::new(&cfg);
-        let view = InView::new(&cfg, &laws, Traffic::default());
         let layout = Layout::new(&cfg, &laws, Traffic::default());
+        let view = InView::new(&cfg, &layout);
         let spot = cfg.nest_radius - arrival_depth(&cfg);
         let (rc, keep) = (cfg.camera_range, cfg.nest_radius + cfg.food_radius);
         let n = 800;

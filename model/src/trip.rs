@@ -9,9 +9,8 @@
 //! (`homing` law) to Wait.
 
 use crate::encounter::{reflection_turn_s, side_step_cycle, Encounters};
-use crate::geometry::arrival_depth;
-use crate::geometry::{TickPmf, TravelLaws};
-use crate::harvest::{InView, SearchHazard};
+use crate::geometry::{arrival_depth, TickPmf, TravelLaws};
+use crate::harvest::{InView, Layout, SearchHazard};
 use crate::solver::Feedback;
 use kernel::world::State;
 use kernel::Config;
@@ -86,11 +85,12 @@ impl TripLegs {
         // Each side-step of an arrival that slides past the crowd takes
         // `side_step_time`; the trapped ones are held by the solver. Past
         // the rim, the foot-bot drives on until its ground sensors are in.
-        let depth_s = arrival_depth(cfg) / cfg.robot_speed;
-        let arrival_delay =
-            enc.per_arrival(fb.standing, fb.trapped) * side_step_cycle(cfg) + depth_s;
-        let mut in_view = InView::new(cfg, laws, fb.traffic);
-        let slide = ticks(arrival_delay - depth_s);
+        let sliding_s = enc.per_arrival(fb.standing, fb.trapped) * side_step_cycle(cfg);
+        let arrival_delay = sliding_s + arrival_depth(cfg) / cfg.robot_speed;
+        let layout = Layout::new(cfg, laws, fb.traffic);
+        // The in-view deliveries include the depth already; they slide too.
+        let mut in_view = InView::new(cfg, &layout);
+        let slide = ticks(sliding_s);
         for o in &mut in_view.outcomes {
             o.1 += slide;
         }
@@ -102,7 +102,7 @@ impl TripLegs {
                 dt,
             ),
             exit_start: laws.exit_start.clone(),
-            search: SearchHazard::new(cfg, laws, fb.traffic),
+            search: SearchHazard::with_layout(cfg, laws, &layout),
             in_view,
             timeout: cfg.t2_steps as usize,
             capture: ticks((cfg.camera_range - touch).max(0.0) / cfg.robot_speed),

@@ -31,7 +31,7 @@
 //! p < 0.01 has the model's sign.
 
 use kernel::{Config, PolicyKind};
-use model::design::{self, Regime, World};
+use model::design::{self, FoodShares, Regime, World};
 use model::targets::{self, Verdict};
 use model::validation::{compare, Comparison};
 use std::sync::OnceLock;
@@ -74,7 +74,7 @@ fn the_model_solves_on_every_world_and_policy() {
 
 #[test]
 fn the_design_holds_a_starving_and_a_saturating_world() {
-    let regime = |name: &str| {
+    let shares = |name: &str| {
         let w = world(name);
         let c = compare(
             &w.cfg,
@@ -84,22 +84,21 @@ fn the_design_holds_a_starving_and_a_saturating_world() {
             model::Options::default(),
         )
         .expect("ensemble runs");
-        (Regime::of(&c, w.cfg.desired_food), c)
+        FoodShares::of(&c, w.cfg.desired_food)
     };
-    let (r, c) = regime("starve");
+    let s = shares("starve");
     assert_eq!(
-        r,
+        s.regime(),
         Regime::Starving,
         "starve: F < 0 on {:.2} of the late ticks",
-        c.late_food_share(|f| f < 0.0)
+        s.below_zero
     );
-    let (r, c) = regime("saturate");
-    let desired = world("saturate").cfg.desired_food;
+    let s = shares("saturate");
     assert_eq!(
-        r,
+        s.regime(),
         Regime::Saturated,
         "saturate: F >= F_d - 1 on {:.2} of the late ticks",
-        c.late_food_share(|f| f >= desired - 1.0)
+        s.at_desired
     );
 }
 
