@@ -375,13 +375,12 @@ impl Config {
         }
     }
 
-    /// The largest centre-to-centre distance at which two things interact:
-    /// obstacle range, or camera range. The grid's cells are never smaller
-    /// (`grid`).
-    pub fn interaction_range(&self) -> f64 {
-        self.obstacle_range()
-            .max(self.camera_range)
-            .max(self.robot_radius + self.food_radius)
+    /// The largest distance from a robot's centre at which an item matters
+    /// to it: camera range, or touching distance if that is longer. The
+    /// grid's food queries reach that far (`grid`); its cells are only as
+    /// wide as [`Config::obstacle_range`].
+    pub fn food_range(&self) -> f64 {
+        self.camera_range.max(self.robot_radius + self.food_radius)
     }
 
     /// Spacing of the hexagonal lattice robots start on: bodies a full

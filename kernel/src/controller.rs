@@ -862,7 +862,7 @@ impl Sim<'_> {
         }
         // Every searcher that could reach the new item before leaving its
         // cell may see it first.
-        for j in self.grid.robots_near(cell) {
+        for j in self.grid.robots_near_food(cell) {
             if self.world.robots[j].state == State::Search {
                 self.touched.push(j);
             }

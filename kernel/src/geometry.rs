@@ -213,6 +213,31 @@ pub fn capsule_span(q: Vec2, w: Vec2, a: Vec2, b: Vec2, radius: f64) -> Option<S
     Span::hull(ends, slab)
 }
 
+/// How much wider than a ray's capsule [`ray_box_span`]'s box is, relative
+/// to the radius. The box is computed in the ray's own unit direction `u`,
+/// the capsule in `(b - a) / |b - a|`, which differ by rounding (~1e-16);
+/// over any reachable time (up to 1e5 s at the robots' speeds) that moves
+/// the box's sides by far less than this margin, so the box's span holds
+/// the capsule's in floating point too.
+const RAY_BOX_MARGIN: f64 = 1e-7;
+
+/// When a point moving as `q + w t` is inside the box about the ray from
+/// `s0 u` to `s1 u` (`u` a unit vector), `radius` (and a relative
+/// `RAY_BOX_MARGIN`) on every side: a superset of `capsule_span` for that
+/// ray at no square root, so its start bounds the capsule's from below and
+/// a line that misses the box misses the capsule.
+#[inline]
+pub fn ray_box_span(q: Vec2, w: Vec2, u: Vec2, s0: f64, s1: f64, radius: f64) -> Option<Span> {
+    let r = radius * (1.0 + RAY_BOX_MARGIN);
+    let n = Vec2::new(-u.y, u.x);
+    linear_span(q.dot(&u) - s0, w.dot(&u), -r, s1 - s0 + r)?.intersect(linear_span(
+        q.dot(&n),
+        w.dot(&n),
+        -r,
+        r,
+    )?)
+}
+
 /// Distance from `p` to the segment `[a, b]`.
 pub fn point_segment_distance(p: Vec2, a: Vec2, b: Vec2) -> f64 {
     let ab = b - a;
@@ -441,5 +466,42 @@ mod tests {
             ),
             Some(0.0)
         );
+    }
+
+    /// The box about a ray holds the ray's capsule span, on random lines
+    /// and on lines grazing the capsule (where rounding matters most), so
+    /// pruning rays by it cannot change a prediction.
+    #[test]
+    fn ray_box_holds_the_capsule_span() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(14);
+        let (s0, s1, radius) = (0.085, 0.185, 0.085);
+        let mut met = 0;
+        for k in 0..200_000 {
+            let u = nalgebra::Rotation2::new(rng.random_range(-3.2..3.2)) * Vec2::new(1.0, 0.0);
+            let w = Vec2::new(rng.random_range(-0.6..0.6), rng.random_range(-0.6..0.6));
+            let q = if k % 2 == 0 {
+                Vec2::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0))
+            } else {
+                // A line tangent (to within 1e-12) to an end disc or to a
+                // side of the slab, started a way back along itself.
+                let end = if rng.random_bool(0.5) { s0 } else { s1 };
+                let side = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
+                let dir = w.normalize();
+                let off =
+                    Vec2::new(-dir.y, dir.x) * side * (radius + rng.random_range(-1e-12..1e-12));
+                let along = rng.random_range(0.0..1.0);
+                let on_ray = u * (end + if k % 4 == 1 { 0.0 } else { along * (s1 - s0) });
+                on_ray + off - w * rng.random_range(0.1..100.0)
+            };
+            let caps = capsule_span(q, w, u * s0, u * s1, radius);
+            let bx = ray_box_span(q, w, u, s0, s1, radius);
+            if let Some(c) = caps {
+                met += 1;
+                let b = bx.unwrap_or_else(|| panic!("box missed: q {q:?} w {w:?} u {u:?}"));
+                assert!(b.start <= c.start && b.end >= c.end, "{b:?} vs {c:?}");
+            }
+        }
+        assert!(met > 10_000, "only {met} lines met a capsule");
     }
 }

@@ -3,15 +3,18 @@
 //!
 //! What it owns: cell membership only. Positions stay in `world`; the grid
 //! is an index over them that the predictor and the controller query so
-//! that one prediction looks at the robots and items of the 3 x 3 cells
-//! around a robot instead of the whole arena.
+//! that one prediction looks at the robots of the 3 x 3 cells around a
+//! robot (and the items of a block as wide as the camera sees) instead of
+//! the whole arena.
 //!
 //! Why it is exact: the cell side `h` is at least the largest distance at
-//! which anything interacts (sensing reach plus obstacle awareness, camera
-//! range; `Config::interaction_range`). Two things in cells that are not
+//! which two robots interact (IR reach, or contact reach plus obstacle
+//! awareness; `Config::obstacle_range`). Two robots in cells that are not
 //! neighbours are then more than `h` apart in x or in y, so nothing can
-//! happen between them before one of them crosses into a new cell. A
-//! robot's crossing of a cell boundary is itself predicted
+//! happen between them before one of them crosses into a new cell. Items
+//! are seen from further (`Config::food_range`, the camera), so food
+//! queries look `food_rings` cells each way, enough whole cells to span
+//! that range. A robot's crossing of a cell boundary is itself predicted
 //! ([`Grid::next_crossing`]) and becomes an event (`Event::CellCross`) that
 //! moves the robot to its new cell and re-predicts it against its new
 //! neighbourhood. Membership changes only by index arithmetic (the cell
@@ -58,11 +61,22 @@ pub struct Grid {
     pub k: usize,
     /// Cell side, `side / k`.
     pub h: f64,
+    /// How many cells each way a food query looks (`food_near`): 1 when
+    /// the cell is at least the camera's range, more when robot cells are
+    /// sized for the shorter obstacle range.
+    pub food_rings: usize,
     robots: Vec<Vec<Member>>,
-    food: Vec<Vec<u32>>,
+    /// Each cell's food slots as a linked list (`NO_SLOT`-terminated): a
+    /// cell costs 4 bytes for food, not a `Vec` header, and most cells
+    /// hold no item (at 150,000 robots the grid has a million cells).
+    food_head: Vec<u32>,
+    food_next: Vec<u32>,
     robot_cell: Vec<u32>,
     food_cell: Vec<u32>,
 }
+
+/// The end of a cell's food list.
+const NO_SLOT: u32 = u32::MAX;
 
 impl Grid {
     /// The number of cells per side for an arena of `side` with cells no
@@ -77,14 +91,25 @@ impl Grid {
         }
     }
 
-    /// An empty grid of `k x k` cells over `[0, side]^2`.
-    pub fn new(side: f64, k: usize, n_robots: usize, n_food: usize) -> Self {
+    /// An empty grid of `k x k` cells over `[0, side]^2`, whose food
+    /// queries reach `food_reach` (the camera's range, or the touching
+    /// distance if that is longer) from anywhere in a robot's cell.
+    pub fn new(side: f64, k: usize, n_robots: usize, n_food: usize, food_reach: f64) -> Self {
         let k = k.max(1);
+        let h = side / k as f64;
+        // The fewest whole cells spanning the reach; an item further off in
+        // x or in y than that many cells is out of reach.
+        let mut food_rings = (food_reach / h).ceil().max(1.0).min(k as f64) as usize;
+        while food_rings < k && (food_rings as f64) * h < food_reach {
+            food_rings += 1;
+        }
         Grid {
             k,
-            h: side / k as f64,
+            h,
+            food_rings,
             robots: vec![Vec::new(); k * k],
-            food: vec![Vec::new(); k * k],
+            food_head: vec![NO_SLOT; k * k],
+            food_next: vec![NO_SLOT; n_food],
             robot_cell: vec![0; n_robots],
             food_cell: vec![0; n_food],
         }
@@ -127,6 +152,11 @@ impl Grid {
     pub fn move_robot(&mut self, i: usize, to: u32) {
         let (cell, at) = self.place_of(i);
         let m = self.robots[cell].swap_remove(at);
+        if self.robots[cell].is_empty() {
+            // Free an empty cell's buffer: over a long run robots visit
+            // most cells, and kept buffers would grow memory with them.
+            self.robots[cell] = Vec::new();
+        }
         self.insert_robot(i, to, (m.p, m.v, m.t_ref));
     }
 
@@ -152,21 +182,47 @@ impl Grid {
 
     pub fn insert_food(&mut self, slot: usize, cell: u32) {
         self.food_cell[slot] = cell;
-        self.food[cell as usize].push(slot as u32);
+        self.food_next[slot] = self.food_head[cell as usize];
+        self.food_head[cell as usize] = slot as u32;
     }
 
     pub fn move_food(&mut self, slot: usize, to: u32) {
-        let from = self.food_cell[slot];
-        remove(&mut self.food[from as usize], slot as u32);
+        let from = self.food_cell[slot] as usize;
+        let next = self.food_next[slot];
+        if self.food_head[from] == slot as u32 {
+            self.food_head[from] = next;
+        } else {
+            let mut at = self.food_head[from];
+            while self.food_next[at as usize] != slot as u32 {
+                at = self.food_next[at as usize];
+                assert!(at != NO_SLOT, "food slot {slot} is not in its cell");
+            }
+            self.food_next[at as usize] = next;
+        }
         self.insert_food(slot, to);
+    }
+
+    /// The food slots in `cell`.
+    fn food_in(&self, cell: usize) -> impl Iterator<Item = usize> + '_ {
+        let first = Some(self.food_head[cell]).filter(|&s| s != NO_SLOT);
+        std::iter::successors(first, move |&s| {
+            Some(self.food_next[s as usize]).filter(|&n| n != NO_SLOT)
+        })
+        .map(|s| s as usize)
     }
 
     /// The cells of the 3 x 3 block around `cell` that lie in the arena.
     pub fn neighbourhood(&self, cell: u32) -> impl Iterator<Item = usize> + '_ {
+        self.block(cell, 1)
+    }
+
+    /// The cells within `rings` cells of `cell` (a square block) that lie
+    /// in the arena.
+    fn block(&self, cell: u32, rings: usize) -> impl Iterator<Item = usize> + '_ {
         let k = self.k;
         let (cx, cy) = (cell as usize % k, cell as usize / k);
-        let xs = cx.saturating_sub(1)..=(cx + 1).min(k - 1);
-        let ys = cy.saturating_sub(1)..=(cy + 1).min(k - 1);
+        let xs = cx.saturating_sub(rings)..=(cx + rings).min(k - 1);
+        let ys = cy.saturating_sub(rings)..=(cy + rings).min(k - 1);
         ys.flat_map(move |y| xs.clone().map(move |x| y * k + x))
     }
 
@@ -182,10 +238,20 @@ impl Grid {
             .flat_map(move |c| self.robots[c].iter())
     }
 
-    /// Food slots in the 3 x 3 block around `cell`.
+    /// Food slots in the block around `cell` that holds every item within
+    /// the food reach (`Grid::new`) of a robot in `cell`: `food_rings`
+    /// cells each way.
     pub fn food_near(&self, cell: u32) -> impl Iterator<Item = usize> + '_ {
-        self.neighbourhood(cell)
-            .flat_map(move |c| self.food[c].iter().map(|&i| i as usize))
+        self.block(cell, self.food_rings)
+            .flat_map(move |c| self.food_in(c))
+    }
+
+    /// Robots that may see an item in `cell` before leaving their cells:
+    /// those in the block [`Grid::food_near`] searches, seen from the
+    /// item's side.
+    pub fn robots_near_food(&self, cell: u32) -> impl Iterator<Item = usize> + '_ {
+        self.block(cell, self.food_rings)
+            .flat_map(move |c| self.robots[c].iter().map(|m| m.id as usize))
     }
 
     /// When a robot in `cell`, at `p` at time `t_ref` with velocity `v`,
@@ -220,18 +286,13 @@ impl Grid {
     }
 }
 
-fn remove(v: &mut Vec<u32>, x: u32) {
-    let at = v.iter().position(|&y| y == x).expect("member of its cell");
-    v.swap_remove(at);
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
     fn neighbourhood_is_clipped_at_the_walls() {
-        let g = Grid::new(4.0, 4, 0, 0);
+        let g = Grid::new(4.0, 4, 0, 0, 1.0);
         assert_eq!(g.neighbourhood(0).collect::<Vec<_>>(), vec![0, 1, 4, 5]);
         assert_eq!(g.neighbourhood(5).count(), 9);
         assert_eq!(
@@ -242,7 +303,7 @@ mod tests {
 
     #[test]
     fn crossings_follow_the_motion() {
-        let g = Grid::new(4.0, 4, 0, 0);
+        let g = Grid::new(4.0, 4, 0, 0, 1.0);
         let c = g.cell_of(Vec2::new(0.5, 0.5));
         assert_eq!(c, 0);
         // Moving +x at 0.1 m/s from x = 0.5: boundary x = 1 at t = 5.
@@ -256,7 +317,7 @@ mod tests {
             .next_crossing(c, Vec2::new(0.5, 0.5), Vec2::new(-0.1, 0.0), 0.0)
             .is_none());
         // One cell: never.
-        let one = Grid::new(4.0, 1, 0, 0);
+        let one = Grid::new(4.0, 1, 0, 0, 1.0);
         assert!(one
             .next_crossing(0, Vec2::new(0.5, 0.5), Vec2::new(0.1, 0.1), 0.0)
             .is_none());
@@ -264,7 +325,7 @@ mod tests {
 
     #[test]
     fn membership_moves() {
-        let mut g = Grid::new(4.0, 4, 2, 1);
+        let mut g = Grid::new(4.0, 4, 2, 1, 1.0);
         let still = (Vec2::zeros(), Vec2::zeros(), 0.0);
         g.insert_robot(0, 0, still);
         g.insert_robot(1, 5, still);
@@ -276,5 +337,51 @@ mod tests {
         g.move_food(0, 0);
         assert_eq!(g.food_near(15).count(), 0);
         assert_eq!(g.food_cell(0), 0);
+        // A cell's list loses its head, middle or tail item alike.
+        let mut g = Grid::new(4.0, 4, 0, 4, 1.0);
+        for slot in 0..4 {
+            g.insert_food(slot, 5);
+        }
+        let left = |g: &mut Grid, slot: usize| {
+            g.move_food(slot, 15);
+            let mut v: Vec<usize> = g.food_in(5).collect();
+            v.sort_unstable();
+            v
+        };
+        assert_eq!(left(&mut g, 2), vec![0, 1, 3]);
+        assert_eq!(left(&mut g, 3), vec![0, 1]);
+        assert_eq!(left(&mut g, 0), vec![1]);
+        assert_eq!(left(&mut g, 1), Vec::<usize>::new());
+        assert_eq!(g.food_in(15).count(), 4);
+    }
+
+    /// Cells smaller than the camera's range: food queries widen to as
+    /// many rings as the reach spans, and exactly that many.
+    #[test]
+    fn food_queries_span_the_food_reach() {
+        // 10 cells of 0.4 m: a 0.5 m reach needs 2 rings, 0.8 m needs 2,
+        // 0.81 m needs 3, and a reach longer than the arena is capped.
+        for (reach, rings) in [(0.3, 1), (0.5, 2), (0.8, 2), (0.81, 3), (9.0, 10)] {
+            assert_eq!(Grid::new(4.0, 10, 0, 0, reach).food_rings, rings, "{reach}");
+        }
+        let mut g = Grid::new(4.0, 10, 0, 2, 0.5);
+        g.insert_food(0, g.cell_of(Vec2::new(1.0, 1.0))); // cell (2, 2)
+        g.insert_food(1, g.cell_of(Vec2::new(2.2, 1.0))); // cell (5, 2)
+        let from = |x: f64| {
+            g.food_near(g.cell_of(Vec2::new(x, 1.0)))
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(from(0.1), vec![0]); // cell (0, 2): two cells off
+        assert_eq!(from(1.7), vec![0, 1]); // cell (4, 2)
+        assert_eq!(from(3.0), vec![1]); // cell (7, 2)
+        assert!(from(3.9).is_empty()); // cell (9, 2): four cells off
+                                       // The same block seen from the item's side: who may see item 0.
+        let still = (Vec2::zeros(), Vec2::zeros(), 0.0);
+        let mut g = Grid::new(4.0, 10, 3, 0, 0.5);
+        for (i, x) in [0.1, 1.7, 2.1].into_iter().enumerate() {
+            g.insert_robot(i, g.cell_of(Vec2::new(x, 1.0)), still);
+        }
+        let item = g.cell_of(Vec2::new(1.0, 1.0));
+        assert_eq!(g.robots_near_food(item).collect::<Vec<_>>(), vec![0, 1]);
     }
 }

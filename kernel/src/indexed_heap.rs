@@ -9,6 +9,12 @@
 //! binary heap; a sift-down compares four keys that share a cache line or
 //! two, and a rescheduled robot's key mostly moves a few levels.
 //!
+//! A pop leaves its node in place until the next heap operation that is
+//! not a `set` of that slot: the calendar's loop pops a robot's event and
+//! then reschedules the same robot, and that `set` overwrites the node in
+//! place with one sift, instead of moving the last leaf to the root,
+//! sifting it down, and sifting the new key up again.
+//!
 //! The order is the keys' `Ord`, which must be total (the calendar's keys
 //! end with the slot, so no two are equal): the heap's shape then never
 //! shows in what it pops.
@@ -23,6 +29,9 @@ pub struct IndexedHeap<K> {
     nodes: Vec<(K, u32)>,
     /// Where each slot's key sits in `nodes`, or `ABSENT`.
     pos: Vec<u32>,
+    /// The slot popped last, whose node is still in `nodes` (a valid heap
+    /// entry that no query reports) until it is set again or settled.
+    popped: Option<u32>,
 }
 
 impl<K: Ord + Copy> IndexedHeap<K> {
@@ -31,11 +40,16 @@ impl<K: Ord + Copy> IndexedHeap<K> {
         IndexedHeap {
             nodes: Vec::with_capacity(slots),
             pos: vec![ABSENT; slots],
+            popped: None,
         }
     }
 
     /// Sets `slot`'s key, inserting it or moving it.
     pub fn set(&mut self, slot: usize, key: K) {
+        if self.popped == Some(slot as u32) {
+            // Its node is still in the heap: overwritten below.
+            self.popped = None;
+        }
         match self.pos[slot] {
             ABSENT => {
                 let at = self.nodes.len();
@@ -58,6 +72,10 @@ impl<K: Ord + Copy> IndexedHeap<K> {
 
     /// Removes `slot`'s key, if it has one.
     pub fn remove(&mut self, slot: usize) -> Option<K> {
+        if self.popped == Some(slot as u32) {
+            self.settle();
+            return None;
+        }
         let at = self.pos[slot];
         if at == ABSENT {
             return None;
@@ -65,16 +83,27 @@ impl<K: Ord + Copy> IndexedHeap<K> {
         Some(self.take(at as usize))
     }
 
-    /// The least key and its slot, removed.
+    /// The least key and its slot, removed (for the heap's users; its node
+    /// goes at the next operation other than a `set` of the slot).
     pub fn pop(&mut self) -> Option<(usize, K)> {
-        let slot = self.nodes.first()?.1 as usize;
-        Some((slot, self.take(0)))
+        self.settle();
+        let &(key, slot) = self.nodes.first()?;
+        self.popped = Some(slot);
+        Some((slot as usize, key))
+    }
+
+    /// Removes the last popped node if its slot was not set since.
+    fn settle(&mut self) {
+        if let Some(slot) = self.popped.take() {
+            self.take(self.pos[slot as usize] as usize);
+        }
     }
 
     /// `slot`'s key.
     #[cfg(test)]
     fn get(&self, slot: usize) -> Option<K> {
         match self.pos[slot] {
+            _ if self.popped == Some(slot as u32) => None,
             ABSENT => None,
             at => Some(self.nodes[at as usize].0),
         }
@@ -82,7 +111,7 @@ impl<K: Ord + Copy> IndexedHeap<K> {
 
     #[cfg(test)]
     fn len(&self) -> usize {
-        self.nodes.len()
+        self.nodes.len() - usize::from(self.popped.is_some())
     }
 
     /// Removes the node at `at`: the last node takes its place and moves
@@ -185,6 +214,14 @@ mod tests {
                         key_of[s] = None;
                     }
                     assert_eq!(heap.pop(), want);
+                    // The calendar's pattern: the popped slot rescheduled
+                    // at once, while its node is still in the heap.
+                    if let (Some((s, _)), true) = (want, rng.random_bool(0.5)) {
+                        let key = (rng.random_range(0..50u32), s);
+                        key_of[s] = Some(key);
+                        model.insert(key, ());
+                        heap.set(s, key);
+                    }
                 }
             }
             assert_eq!(heap.len(), model.len());

@@ -175,7 +175,18 @@ impl Ring {
                     });
                 }
             };
+            // A body whose centre lies off the ray's band (beyond a body
+            // radius of its line, or of its extent along it) cannot meet
+            // it: two dot products spare `ray_disc`'s square root, with a
+            // margin far above rounding so no reading changes.
+            let n = Vec2::new(-u.y, u.x);
+            let band = self.body + CONTACT_TOL + 1e-9;
             for &(j, c) in others {
+                let d = c - p;
+                let along = d.dot(&u);
+                if d.dot(&n).abs() > band || along < self.s0 - band || along > self.s1 + band {
+                    continue;
+                }
                 if let Some(d) = self.ray_disc(u, p, c) {
                     offer(d, Some(j));
                 }

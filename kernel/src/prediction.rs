@@ -1,5 +1,6 @@
 //! Predicting each robot's next event: the earliest of its contacts (from
-//! `geometry`, against the robots and items of its 3 x 3 grid cells), its
+//! `geometry`, against the robots of its 3 x 3 grid cells and the items
+//! in camera reach of its cell), its
 //! next cell crossing, its timers, and, in Wait, its next candidate
 //! decision (from `sampler`). Nothing here changes the world; only the
 //! calendar and the robot's decision stream move.
@@ -24,8 +25,8 @@ use crate::config::SensingModel;
 use crate::event_queue::{Event, EventKey};
 use crate::geometry::{
     all_in_disc_span, angle_span, below_span, capsule_span, disc_contact, disc_span,
-    point_enters_disc, ray_disc_half_width, ray_wall_half_width, turning_all_in_disc_span,
-    wall_contact, wall_distance, Span, Vec2, WALL_NORMALS,
+    point_enters_disc, ray_box_span, ray_disc_half_width, ray_wall_half_width,
+    turning_all_in_disc_span, wall_contact, wall_distance, Span, Vec2, WALL_NORMALS,
 };
 use crate::grid::Member;
 use crate::ir_ring::Ring;
@@ -101,16 +102,41 @@ fn earliest(times: impl Iterator<Item = Option<f64>>) -> Option<f64> {
 }
 
 /// When (from `t0`) driving robot `a`'s controller acts on its front rays
-/// meeting robot `b`'s body, positions and `a`'s heading taken at `t0`.
-fn rays_meet_body(ring: &Ring, cues: Cues, a: &Robot, b: &Robot, t0: f64) -> Option<f64> {
+/// meeting robot `b`'s body, positions and `a`'s heading taken at `t0`;
+/// `None` also when that comes after `limit` (the caller's best so far).
+///
+/// A ray's capsule lies inside the box about it (`ray_box_span`, no square
+/// root), so a ray whose box is entered after `limit`, or after the
+/// earliest ray found so far, is skipped without its capsule query: the
+/// answer is the same, bit for bit, whenever it is at most `limit`.
+fn rays_meet_body(
+    ring: &Ring,
+    cues: Cues,
+    a: &Robot,
+    b: &Robot,
+    t0: f64,
+    limit: f64,
+) -> Option<f64> {
     let q = b.pos(t0) - a.pos(t0);
     let w = b.v - a.v;
     disc_span(q, w, Vec2::zeros(), ring.reach())?;
     let rot = nalgebra::Rotation2::new(a.heading_at(t0));
-    earliest(ring.front.iter().map(|&k| {
+    let mut first = f64::INFINITY;
+    for &k in &ring.front {
+        let u = ring.dir(k, &rot);
+        // A cue is acted on at or after its span's start, and not before now.
+        let Some(lower) = ray_box_span(q, w, u, ring.s0, ring.s1, ring.body) else {
+            continue;
+        };
+        if (t0 + lower.start).max(cues.now) > first.min(limit) {
+            continue;
+        }
         let (s, e) = ring.segment(k, &rot);
-        cues.when(t0, capsule_span(q, w, s, e, ring.body)?)
-    }))
+        if let Some(t) = capsule_span(q, w, s, e, ring.body).and_then(|c| cues.when(t0, c)) {
+            first = first.min(t);
+        }
+    }
+    (first.is_finite() && first <= limit).then_some(first)
 }
 
 /// When (from `t0`, before the turn ends at `until`) turning robot `a`'s
@@ -203,7 +229,12 @@ impl Earliest {
     /// Whether a candidate at `t` or later could still become the earliest
     /// (one at exactly the best time may win its tie).
     fn may_beat(&self, t: f64) -> bool {
-        self.best.is_none_or(|(bt, _, _)| t <= bt)
+        t <= self.bound()
+    }
+
+    /// The latest time a candidate may have and still become the earliest.
+    fn bound(&self) -> f64 {
+        self.best.map_or(f64::INFINITY, |(bt, _, _)| bt)
     }
 
     fn offer(&mut self, t: f64, ev: Event, partner: u64) {
@@ -451,7 +482,7 @@ impl Sim<'_> {
                 let theirs = watch(o);
                 for (seer, seen, w, reverse) in [(r, o, mine, false), (o, r, theirs, true)] {
                     let t = match w {
-                        Watch::Rays => rays_meet_body(ring, cues, seer, seen, t0),
+                        Watch::Rays => rays_meet_body(ring, cues, seer, seen, t0, best.bound()),
                         Watch::Sweep if seen.v == Vec2::zeros() => {
                             sweep_meets_body(ring, cues, seer, seen, t0, turn_end(seer))
                         }

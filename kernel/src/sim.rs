@@ -43,9 +43,14 @@ const BOX_PERIODS: f64 = 2.0;
 /// N_w + max(1, ceil(BOX_THETA L))` for policies that read N_w.
 const BOX_THETA: f64 = 0.25;
 
-/// Cell side the grid aims for (m): measured fastest at the paper's
-/// density (docs/model.md section 6); never below the interaction range.
-pub const GRID_TARGET_CELL: f64 = 0.4;
+/// Cell side the grid aims for (m), never below the robots' obstacle range
+/// (food queries look as many cells further as the camera needs). Smaller
+/// cells mean fewer neighbours per prediction and more crossings: at the
+/// paper's density, 0.28-0.33 m were fastest at 1,500 and 15,000 robots,
+/// and no faster than 0.4 at 150,000, where 0.28 m cells (2 M of them) cost
+/// 2,090 bytes per robot against the 2,048 budget. 0.35 m keeps 150,000
+/// robots near 1,950 (docs/perf.md, docs/model.md section 6).
+pub const GRID_TARGET_CELL: f64 = 0.35;
 /// Below this many robots the grid has one cell: a scan of a few robots
 /// costs less than the cell-crossing events a finer grid adds.
 pub const GRID_MIN_ROBOTS: usize = 64;
@@ -257,14 +262,17 @@ impl<'a> Sim<'a> {
         let n = world.robots.len();
         let mut ledger = Ledger::new(cfg);
         ledger.n_active = 0;
-        // A hair above the range, so cells are strictly wider than it.
-        let range = cfg.interaction_range() * (1.0 + 1e-9) + 1e-9;
+        // A hair above the ranges, so cells are strictly wider than the
+        // robots' and food queries reach strictly beyond the items'.
+        let widen = |x: f64| x * (1.0 + 1e-9) + 1e-9;
+        let range = widen(cfg.obstacle_range());
         let k = match opts.grid {
             GridChoice::Auto if n < GRID_MIN_ROBOTS => 1,
             GridChoice::Auto => Grid::cells_per_side(cfg.arena_side, range, GRID_TARGET_CELL),
             GridChoice::Cells(k) => k.min(Grid::cells_per_side(cfg.arena_side, range, range)),
         };
-        let mut grid = Grid::new(cfg.arena_side, k, n, world.food.len());
+        let food_reach = widen(cfg.food_range());
+        let mut grid = Grid::new(cfg.arena_side, k, n, world.food.len(), food_reach);
         for (i, r) in world.robots.iter().enumerate() {
             grid.insert_robot(i, grid.cell_of(r.p), (r.p, r.v, r.t_ref));
         }
@@ -781,7 +789,7 @@ impl<'a> Sim<'a> {
 /// How close (in periods) a time must be to a tick to count as that tick:
 /// times built by adding durations to a tick drift from `k period` by
 /// rounding, never by this much.
-const TICK_SLACK: f64 = 1e-6;
+pub(crate) const TICK_SLACK: f64 = 1e-6;
 
 /// Index of the first control tick at or after `t` (ticks at `k period`,
 /// as `Config::tick_time` computes them; a time within `TICK_SLACK` of a

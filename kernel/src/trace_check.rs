@@ -347,7 +347,13 @@ fn check_grabs(
     lim: Limits,
     errs: &mut Vec<String>,
 ) {
-    let touch = h.robot_radius + h.food_radius + lim.length_tol;
+    // A sampled controller acts on a cue at a tick up to `TICK_SLACK`
+    // periods before the cue's span starts (a time that close to a tick is
+    // that tick), so a grab may come that much driving short of touching.
+    let early = h.ledger.as_ref().map_or(0.0, |l| {
+        h.robot_speed * crate::sim::TICK_SLACK * l.control_period
+    });
+    let touch = h.robot_radius + h.food_radius + lim.length_tol + early;
     let c = Vec2::from(h.nest_center);
     for f in food {
         if (Vec2::from(f.p) - c).norm() <= h.nest_radius + h.food_radius {

@@ -31,10 +31,12 @@ pub fn run_and_check(cfg: &Config, policy: PolicyKind, seed: u64) -> (RunResult,
     let records = trace::parse(text).expect("trace parses");
     match trace_check::check(&records, cfg, Limits::default()) {
         Ok(stats) => (res, stats),
+        // The whole config, so a failure drawn at random can be re-run.
         Err(errs) => panic!(
-            "policy {policy}, seed {seed}: {} violations, first: {:#?}",
+            "policy {policy}, seed {seed}: {} violations, first: {:#?}\nconfig: {}",
             errs.len(),
-            &errs[..errs.len().min(5)]
+            &errs[..errs.len().min(5)],
+            serde_json::to_string(cfg).unwrap_or_else(|e| format!("(unprintable: {e})"))
         ),
     }
 }

@@ -73,7 +73,15 @@ fn world() -> impl Strategy<Value = Config> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 64, .. ProptestConfig::default() })]
+    // Failures are kept beside this file (trace_properties.regressions)
+    // and re-run first; the panic message also prints the whole config.
+    #![proptest_config(ProptestConfig {
+        cases: 64,
+        failure_persistence: Some(Box::new(
+            proptest::test_runner::FileFailurePersistence::WithSource("regressions"),
+        )),
+        .. ProptestConfig::default()
+    })]
 
     #[test]
     fn random_worlds_pass_every_property(
@@ -103,6 +111,21 @@ proptest! {
         prop_assume!(cfg.validate().is_ok());
         run_and_check(&cfg, policy, seed);
     }
+}
+
+/// A crowded nest where a robot, sliding along a neighbour, grabs its item
+/// at a tick 4e-8 s before touching it (the tick slack): found by a scan
+/// of random crowded nests; the checker once called it a grab from afar.
+#[test]
+fn grab_at_a_tick_within_the_slack_is_a_touch() {
+    let mut cfg = Config {
+        arena_side: 2.835157634442207,
+        mission_steps: 6000,
+        start_placement: kernel::config::StartPlacement::Lattice,
+        ..Config::default()
+    };
+    cfg.n_robots = cfg.start_sites().len();
+    run_and_check(&cfg, PolicyKind::Rtsm, 3461366845027071274);
 }
 
 /// The checker is not vacuous: each kind of corruption of a good trace is caught.
