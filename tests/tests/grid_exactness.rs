@@ -45,29 +45,50 @@ fn trace(cfg: &Config, policy: PolicyKind, seed: u64, grid: GridChoice) -> (Vec<
     )
 }
 
+/// Panics with the first differing line unless the run is the same with
+/// one cell and with the automatic grid (which must really be a grid).
+fn assert_grid_free(cfg: &Config, policy: PolicyKind, seed: u64) {
+    let (one, c1, k1) = trace(cfg, policy, seed, GridChoice::Cells(1));
+    let (auto, c2, k2) = trace(cfg, policy, seed, GridChoice::Auto);
+    assert_eq!((c1, k1), (0, 1));
+    assert!(
+        k2 > 10 && c2 > 1000,
+        "{policy} seed {seed}: {k2} cells, {c2} crossings"
+    );
+    if one != auto {
+        let first = String::from_utf8_lossy(&one)
+            .lines()
+            .zip(String::from_utf8_lossy(&auto).lines())
+            .enumerate()
+            .find(|(_, (a, b))| a != b)
+            .map(|(i, (a, b))| format!("line {}:\n  one cell: {a}\n  grid:     {b}", i + 1))
+            .unwrap_or_else(|| "one trace is a prefix of the other".into());
+        panic!("{policy} seed {seed}: traces differ with the grid at {first}");
+    }
+}
+
 #[test]
 fn traces_do_not_depend_on_the_grid() {
     let cfg = scaled(150);
     cfg.validate().expect("scaled config is valid");
     for policy in PolicyKind::ALL {
         for seed in [1, 2] {
-            let (one, c1, k1) = trace(&cfg, policy, seed, GridChoice::Cells(1));
-            let (auto, c2, k2) = trace(&cfg, policy, seed, GridChoice::Auto);
-            assert_eq!((c1, k1), (0, 1));
-            assert!(
-                k2 > 10 && c2 > 1000,
-                "{policy} seed {seed}: {k2} cells, {c2} crossings"
-            );
-            if one != auto {
-                let first = String::from_utf8_lossy(&one)
-                    .lines()
-                    .zip(String::from_utf8_lossy(&auto).lines())
-                    .enumerate()
-                    .find(|(_, (a, b))| a != b)
-                    .map(|(i, (a, b))| format!("line {}:\n  one cell: {a}\n  grid:     {b}", i + 1))
-                    .unwrap_or_else(|| "one trace is a prefix of the other".into());
-                panic!("{policy} seed {seed}: traces differ with the grid at {first}");
-            }
+            assert_grid_free(&cfg, policy, seed);
         }
+    }
+}
+
+/// Cells are sized for the robots and food queries span the camera's
+/// range in whole cells: one ring each way at a 0.15 m camera, three at
+/// 1 m (0.35 m cells). Both stay exact.
+#[test]
+fn traces_do_not_depend_on_the_grid_at_any_camera_range() {
+    for camera_range in [0.15, 1.0] {
+        let cfg = Config {
+            camera_range,
+            ..scaled(150)
+        };
+        cfg.validate().expect("scaled config is valid");
+        assert_grid_free(&cfg, PolicyKind::Rtsm, 3);
     }
 }
