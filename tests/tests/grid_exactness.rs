@@ -1,5 +1,7 @@
-//! The spatial grid is a pure accelerator: a run is the same, byte for
-//! byte, whatever the number of cells (docs/model.md section 6).
+//! The spatial grid should be a pure accelerator: a run the same, byte for
+//! byte, whatever the number of cells (docs/model.md section 6). It is on
+//! the worlds of the two tests that run; the ignored third shows random
+//! worlds where it is not yet (a decision-stream effect, see there).
 //!
 //! Method: the 4 m paper scenario scaled to 150 robots (side 12.6 m, the
 //! paper's density; the bench's scaling rule), 300 s, three policies and
@@ -29,10 +31,16 @@ fn scaled(n: usize) -> Config {
     }
 }
 
-fn trace(cfg: &Config, policy: PolicyKind, seed: u64, grid: GridChoice) -> (Vec<u8>, u64, usize) {
+fn trace(
+    cfg: &Config,
+    policy: PolicyKind,
+    seed: u64,
+    grid: GridChoice,
+    check_invariants: bool,
+) -> (Vec<u8>, u64, usize) {
     let mut sink = JsonLines::new(Vec::new());
     let opts = RunOptions {
-        check_invariants: true,
+        check_invariants,
         grid,
         ..RunOptions::default()
     };
@@ -48,8 +56,8 @@ fn trace(cfg: &Config, policy: PolicyKind, seed: u64, grid: GridChoice) -> (Vec<
 /// Panics with the first differing line unless the run is the same with
 /// one cell and with the automatic grid (which must really be a grid).
 fn assert_grid_free(cfg: &Config, policy: PolicyKind, seed: u64) {
-    let (one, c1, k1) = trace(cfg, policy, seed, GridChoice::Cells(1));
-    let (auto, c2, k2) = trace(cfg, policy, seed, GridChoice::Auto);
+    let (one, c1, k1) = trace(cfg, policy, seed, GridChoice::Cells(1), true);
+    let (auto, c2, k2) = trace(cfg, policy, seed, GridChoice::Auto, true);
     assert_eq!((c1, k1), (0, 1));
     assert!(
         k2 > 10 && c2 > 1000,
@@ -91,4 +99,58 @@ fn traces_do_not_depend_on_the_grid_at_any_camera_range() {
         cfg.validate().expect("scaled config is valid");
         assert_grid_free(&cfg, PolicyKind::Rtsm, 3);
     }
+}
+
+/// Random worlds of 64-203 robots (arena side, nest, camera 0.15-1 m, food
+/// count and policy drawn from `k`), 200 s each, one cell against the
+/// automatic grid. **Fails today** (ignored so CI can land, run with
+/// `--ignored`): 23 of the first 400 worlds differ (7 of 400 before the
+/// cells were sized for the robots, at 725c28b). The mechanism is known
+/// (docs/model.md section 6): a waiting robot re-predicted for a stale
+/// pair event in its slot draws a fresh decision candidate, and which
+/// slot holds a pair event depends on the cell crossings. Keeping a drawn
+/// candidate until its tick (re-drawing only at a box reset) makes all 400
+/// agree, but lifts rejected candidates per event at N = 15 from 0.98 to
+/// 1.29, over issue 14's bound, so it is not in yet.
+#[test]
+#[ignore]
+fn random_worlds_do_not_depend_on_the_grid() {
+    let mut differ = Vec::new();
+    for k in 0..400u64 {
+        let mut z = k.wrapping_mul(0x9E37_79B9_7F4A_7C15).wrapping_add(777);
+        let mut next = || {
+            z = z
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            (z >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let base = Config::default();
+        let n = 64 + (next() * 140.0) as usize;
+        let side =
+            base.arena_side * (n as f64 / base.n_robots as f64).sqrt() * (0.7 + 0.6 * next());
+        let cfg = Config {
+            n_robots: n,
+            arena_side: side,
+            nest_radius: (base.nest_radius * (n as f64 / 15.0).sqrt()).min(0.4 * side),
+            camera_range: 0.15 + 0.85 * next(),
+            n_food: 5 + (next() * 60.0) as usize,
+            mission_steps: 2000,
+            ..base
+        };
+        if cfg.validate().is_err() {
+            continue;
+        }
+        let policy = PolicyKind::ALL[(k % 3) as usize];
+        let seed = k * 7919 + 13;
+        let (one, _, _) = trace(&cfg, policy, seed, GridChoice::Cells(1), false);
+        let (auto, _, _) = trace(&cfg, policy, seed, GridChoice::Auto, false);
+        if one != auto {
+            differ.push(k);
+        }
+    }
+    assert!(
+        differ.is_empty(),
+        "{} worlds differ: {differ:?}",
+        differ.len()
+    );
 }
