@@ -375,7 +375,8 @@ mod tests {
         assert_eq!(from(1.7), vec![0, 1]); // cell (4, 2)
         assert_eq!(from(3.0), vec![1]); // cell (7, 2)
         assert!(from(3.9).is_empty()); // cell (9, 2): four cells off
-                                       // The same block seen from the item's side: who may see item 0.
+
+        // The same block seen from the item's side: who may see item 0.
         let still = (Vec2::zeros(), Vec2::zeros(), 0.0);
         let mut g = Grid::new(4.0, 10, 3, 0, 0.5);
         for (i, x) in [0.1, 1.7, 2.1].into_iter().enumerate() {

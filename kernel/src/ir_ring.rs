@@ -88,7 +88,13 @@ impl Ring {
     /// Ray `k`'s segment, relative to the robot's centre.
     #[inline]
     pub fn segment(&self, k: usize, rot: &Rotation2<f64>) -> (Vec2, Vec2) {
-        let u = self.dir(k, rot);
+        self.segment_along(self.dir(k, rot))
+    }
+
+    /// The segment of the ray of world direction `u`, relative to the
+    /// robot's centre.
+    #[inline]
+    pub fn segment_along(&self, u: Vec2) -> (Vec2, Vec2) {
         (u * self.s0, u * self.s1)
     }
 
@@ -100,8 +106,18 @@ impl Ring {
     /// Distance along the ray of direction `u` (robot at `p`) to a body
     /// centred at `c`, if the ray meets it.
     pub fn ray_disc(&self, u: Vec2, p: Vec2, c: Vec2) -> Option<f64> {
-        let (a, b) = (u * self.s0, u * self.s1);
-        if point_segment_distance(c - p, a, b) > self.body + CONTACT_TOL {
+        // A centre off the ray's band (beyond a body radius of its line, or
+        // of its extent along it) cannot meet it: two dot products spare the
+        // distance's square root, with a margin far above rounding so no
+        // answer changes.
+        let (d, band) = (c - p, self.body + CONTACT_TOL + 1e-9);
+        let along = d.dot(&u);
+        let off = d.dot(&Vec2::new(-u.y, u.x)).abs();
+        if off > band || along < self.s0 - band || along > self.s1 + band {
+            return None;
+        }
+        let (a, b) = self.segment_along(u);
+        if point_segment_distance(d, a, b) > self.body + CONTACT_TOL {
             return None;
         }
         let w = c - (p + a);
@@ -175,18 +191,7 @@ impl Ring {
                     });
                 }
             };
-            // A body whose centre lies off the ray's band (beyond a body
-            // radius of its line, or of its extent along it) cannot meet
-            // it: two dot products spare `ray_disc`'s square root, with a
-            // margin far above rounding so no reading changes.
-            let n = Vec2::new(-u.y, u.x);
-            let band = self.body + CONTACT_TOL + 1e-9;
             for &(j, c) in others {
-                let d = c - p;
-                let along = d.dot(&u);
-                if d.dot(&n).abs() > band || along < self.s0 - band || along > self.s1 + band {
-                    continue;
-                }
                 if let Some(d) = self.ray_disc(u, p, c) {
                     offer(d, Some(j));
                 }

@@ -1,8 +1,7 @@
 //! Predicting each robot's next event: the earliest of its contacts (from
 //! `geometry`, against the robots of its 3 x 3 grid cells and the items
-//! in camera reach of its cell), its
-//! next cell crossing, its timers, and, in Wait, its next candidate
-//! decision (from `sampler`). Nothing here changes the world; only the
+//! in camera reach of its cell), its next cell crossing, its timers, and,
+//! in Wait, its next candidate decision (from `sampler`). Nothing here changes the world; only the
 //! calendar and the robot's decision stream move.
 //!
 //! With the IR ring, sensing is not symmetric (robot a's rays may meet b
@@ -131,7 +130,7 @@ fn rays_meet_body(
         if (t0 + lower.start).max(cues.now) > first.min(limit) {
             continue;
         }
-        let (s, e) = ring.segment(k, &rot);
+        let (s, e) = ring.segment_along(u);
         if let Some(t) = capsule_span(q, w, s, e, ring.body).and_then(|c| cues.when(t0, c)) {
             first = first.min(t);
         }

@@ -99,15 +99,7 @@ proptest! {
         seed in any::<u64>(),
         policy in prop::sample::select(PolicyKind::ALL.to_vec()),
     ) {
-        // Every site of the start lattice taken (random placement cannot
-        // fill a nest that full).
-        let mut cfg = Config {
-            arena_side: side,
-            mission_steps: 6000,
-            start_placement: kernel::config::StartPlacement::Lattice,
-            ..Config::default()
-        };
-        cfg.n_robots = cfg.start_sites().len();
+        let cfg = crowded_nest(side);
         prop_assume!(cfg.validate().is_ok());
         run_and_check(&cfg, policy, seed);
     }
@@ -118,14 +110,24 @@ proptest! {
 /// of random crowded nests; the checker once called it a grab from afar.
 #[test]
 fn grab_at_a_tick_within_the_slack_is_a_touch() {
+    run_and_check(
+        &crowded_nest(2.835157634442207),
+        PolicyKind::Rtsm,
+        3461366845027071274,
+    );
+}
+
+/// The default world in an arena of `side`, 600 s, with every site of the
+/// start lattice taken (random placement cannot fill a nest that full).
+fn crowded_nest(side: f64) -> Config {
     let mut cfg = Config {
-        arena_side: 2.835157634442207,
+        arena_side: side,
         mission_steps: 6000,
         start_placement: kernel::config::StartPlacement::Lattice,
         ..Config::default()
     };
     cfg.n_robots = cfg.start_sites().len();
-    run_and_check(&cfg, PolicyKind::Rtsm, 3461366845027071274);
+    cfg
 }
 
 /// The checker is not vacuous: each kind of corruption of a good trace is caught.
