@@ -122,6 +122,11 @@ pub struct BenchReport {
     /// One core, the paper's scale (both arenas, both policies).
     pub events_per_s: f64,
     pub ns_per_event: f64,
+    /// Rejected decision candidates per applied event over the same runs'
+    /// RTSM half (200 runs of 15 robots; RTSM rejects the most, ARTM and
+    /// FRTM about 0.02), where a scaling point has one seed.
+    #[serde(default)]
+    pub paper_rejected_per_event: f64,
     pub scaling: Vec<ScalingPoint>,
     /// Stepped (dt = 0.1 s) wall over event-driven wall, same runs, one
     /// core, at the paper's 15 robots (the idealised robot: the stepped
@@ -197,6 +202,11 @@ fn targets(r: &BenchReport) -> Vec<Target> {
             at(n).map(|p| p.rejected_per_event),
         ));
     }
+    t.push(Target::at_most(
+        "rejected_per_event N=15, RTSM, paper plan (200 runs)",
+        1.0,
+        Some(r.paper_rejected_per_event),
+    ));
     t.push(Target::at_least(
         "stepped_ratio N=15",
         5.0,
@@ -245,18 +255,36 @@ fn plan_of(fixtures: &[(&str, &str)], runs: u64) -> Result<Plan, CliError> {
     })
 }
 
+/// What [`serial`] measured: wall seconds and applied events of every run,
+/// and the RTSM runs' applied events and rejected decision candidates.
+struct Serial {
+    wall: f64,
+    events: u64,
+    rtsm_events: u64,
+    rtsm_rejected: u64,
+}
+
 /// Runs every job of `plan` one after the other on this thread with
-/// `integrator`; returns (wall seconds, events).
-fn serial(plan: &Plan, integrator: Integrator) -> Result<(f64, u64), CliError> {
-    let (mut wall, mut events) = (0.0, 0);
+/// `integrator`.
+fn serial(plan: &Plan, integrator: Integrator) -> Result<Serial, CliError> {
+    let mut out = Serial {
+        wall: 0.0,
+        events: 0,
+        rtsm_events: 0,
+        rtsm_rejected: 0,
+    };
     for job in plan.jobs(None) {
         let s = &plan.scenarios[job.scenario];
         let policy = plan.policies[job.policy];
         let (w, res) = timed_run(&s.config, policy, plan.seed(job), integrator)?;
-        wall += w;
-        events += res.summary.events;
+        out.wall += w;
+        out.events += res.summary.events;
+        if policy == PolicyKind::Rtsm {
+            out.rtsm_events += res.summary.events;
+            out.rtsm_rejected += res.rejected_candidates;
+        }
     }
-    Ok((wall, events))
+    Ok(out)
 }
 
 /// Peak resident set of this process (VmHWM), bytes.
@@ -371,16 +399,16 @@ pub fn run(
 
     pb.inc(1);
     pb.set_message("one core, paper scale");
-    let (wall, events) = serial(&plan, Integrator::Event)?;
-    let events_per_s = events as f64 / wall;
+    let one_core = serial(&plan, Integrator::Event)?;
+    let events_per_s = one_core.events as f64 / one_core.wall;
 
     pb.inc(1);
     pb.set_message(format!(
         "stepped reference, dt = 0.1 s ({stepped_runs} runs per cell, idealised robot)"
     ));
     let small = plan_of(&IDEAL_FIXTURES, stepped_runs)?;
-    let (event_wall_s, _) = serial(&small, Integrator::Event)?;
-    let (stepped_wall_s, _) = serial(&small, Integrator::Stepped { dt: 0.1 })?;
+    let event_wall_s = serial(&small, Integrator::Event)?.wall;
+    let stepped_wall_s = serial(&small, Integrator::Stepped { dt: 0.1 })?.wall;
 
     pb.inc(1);
     pb.set_message(format!("stepped reference, dt = 0.1 s, N = {STEPPED_N}"));
@@ -419,6 +447,8 @@ pub fn run(
         paper_wall_s,
         events_per_s,
         ns_per_event: 1e9 / events_per_s,
+        paper_rejected_per_event: one_core.rtsm_rejected as f64
+            / one_core.rtsm_events.max(1) as f64,
         scaling,
         stepped_ratio: stepped_wall_s / event_wall_s,
         stepped_runs: small.jobs(None).len(),
@@ -442,8 +472,8 @@ pub fn table(r: &BenchReport) -> String {
         r.threads, r.paper_wall_s
     ));
     s.push_str(&format!(
-        "paper scale, one core: {:.0} events/s, {:.0} ns/event\n",
-        r.events_per_s, r.ns_per_event
+        "paper scale, one core: {:.0} events/s, {:.0} ns/event; RTSM: {:.3} rejected candidates/event\n",
+        r.events_per_s, r.ns_per_event, r.paper_rejected_per_event
     ));
     s.push_str(&format!(
         "stepped reference dt = 0.1 s, idealised robot, one core: N = 15 ({} runs) stepped {:.3} s, event {:.3} s, ratio {:.1}x; N = {STEPPED_N} (one 300 s run) stepped {:.3} s, event {:.3} s, ratio {:.1}x\n\n",
@@ -540,6 +570,7 @@ mod tests {
             paper_wall_s: 0.4,
             events_per_s: 1e6,
             ns_per_event: 1e3,
+            paper_rejected_per_event: 0.5,
             scaling: vec![point(15, 400.0, 1.5, 1e5), point(1_500, 600.0, 0.0, 4e3)],
             stepped_ratio: 6.0,
             stepped_runs: 100,
@@ -558,6 +589,10 @@ mod tests {
         assert_eq!(met("ns_per_event N=150000 / N=1500"), None);
         assert_eq!(met("rejected_per_event N=15"), Some(false));
         assert_eq!(met("rejected_per_event N=1500"), Some(true));
+        assert_eq!(
+            met("rejected_per_event N=15, RTSM, paper plan (200 runs)"),
+            Some(true)
+        );
         assert_eq!(met("stepped_ratio N=15"), Some(true));
         assert_eq!(met("stepped_ratio N=1500"), Some(false));
         assert_eq!(met("paper_wall_s (400 runs)"), Some(true));

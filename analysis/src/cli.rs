@@ -179,7 +179,11 @@ pub struct FidelityArgs {
     #[arg(long = "set")]
     pub set: Vec<String>,
     /// Reference runs (CSV, columns as in fixtures/argos/README.md).
-    #[arg(long, default_values = ["fixtures/argos/runs-L4.csv", "fixtures/argos/runs-more.csv"])]
+    #[arg(long, default_values = [
+        "fixtures/argos/runs-L4.csv",
+        "fixtures/argos/runs-more.csv",
+        "fixtures/argos/runs-sweep-more.csv"
+    ])]
     pub reference: Vec<PathBuf>,
     /// Kernel runs per cell (seeds 1, 2, ...).
     #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u64).range(2..))]

@@ -201,7 +201,7 @@ pub fn parse_reference(sources: &[(&str, &str)]) -> Result<Vec<Cell>, String> {
 
 /// The shipped reference (`fixtures/argos/`), built into the binary for
 /// `analysis paper`'s ARGoS column.
-pub const BUILT_IN_REFERENCE: [(&str, &str); 2] = [
+pub const BUILT_IN_REFERENCE: [(&str, &str); 3] = [
     (
         "fixtures/argos/runs-L4.csv",
         include_str!("../../fixtures/argos/runs-L4.csv"),
@@ -209,6 +209,10 @@ pub const BUILT_IN_REFERENCE: [(&str, &str); 2] = [
     (
         "fixtures/argos/runs-more.csv",
         include_str!("../../fixtures/argos/runs-more.csv"),
+    ),
+    (
+        "fixtures/argos/runs-sweep-more.csv",
+        include_str!("../../fixtures/argos/runs-sweep-more.csv"),
     ),
 ];
 

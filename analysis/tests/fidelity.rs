@@ -2,7 +2,8 @@
 //!
 //! Sample: every cell of `fixtures/argos/` (RTSM and ARTM; L = 4 m and
 //! L = 3 m with a 0.5 m camera, 100 reference runs each; the camera sweep
-//! at 0.15 m and 1.0 m in both arenas, 30 reference runs each: 12 cells)
+//! at 0.15 m (100 reference runs each) and 1.0 m (41 each) in both arenas:
+//! 12 cells)
 //! beside 100 kernel runs per cell, seeds 1..=100, on
 //! `fixtures/argos-L4.json` / `argos-L3.json` (the sweep by
 //! `camera_range`). Eleven quantities per cell: V_f, E_e, m_v, mean trip,
