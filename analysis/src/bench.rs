@@ -203,7 +203,7 @@ fn targets(r: &BenchReport) -> Vec<Target> {
         ));
     }
     t.push(Target::at_most(
-        "rejected_per_event N=15, RTSM, paper plan (200 runs)",
+        "rejected_per_event N=15, RTSM, paper plan",
         1.0,
         Some(r.paper_rejected_per_event),
     ));
@@ -589,10 +589,7 @@ mod tests {
         assert_eq!(met("ns_per_event N=150000 / N=1500"), None);
         assert_eq!(met("rejected_per_event N=15"), Some(false));
         assert_eq!(met("rejected_per_event N=1500"), Some(true));
-        assert_eq!(
-            met("rejected_per_event N=15, RTSM, paper plan (200 runs)"),
-            Some(true)
-        );
+        assert_eq!(met("rejected_per_event N=15, RTSM, paper plan"), Some(true));
         assert_eq!(met("stepped_ratio N=15"), Some(true));
         assert_eq!(met("stepped_ratio N=1500"), Some(false));
         assert_eq!(met("paper_wall_s (400 runs)"), Some(true));
