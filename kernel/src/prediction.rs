@@ -1,8 +1,9 @@
 //! Predicting each robot's next event: the earliest of its contacts (from
 //! `geometry`, against the robots of its 3 x 3 grid cells and the items
 //! in camera reach of its cell), its next cell crossing, its timers, and,
-//! in Wait, its next candidate decision (from `sampler`). Nothing here changes the world; only the
-//! calendar and the robot's decision stream move.
+//! in Wait, its next candidate decision (from `sampler`). Nothing here
+//! changes the world; only the calendar and the robot's decision stream
+//! move.
 //!
 //! With the IR ring, sensing is not symmetric (robot a's rays may meet b
 //! long before b's meet a), so for each neighbour the prediction looks both

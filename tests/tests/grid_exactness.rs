@@ -109,9 +109,8 @@ fn traces_do_not_depend_on_the_grid_at_any_camera_range() {
 /// (docs/model.md section 6): a waiting robot re-predicted for a stale
 /// pair event in its slot draws a fresh decision candidate, and which
 /// slot holds a pair event depends on the cell crossings. Keeping a drawn
-/// candidate until its tick (re-drawing only at a box reset) makes all 400
-/// agree, but lifts rejected candidates per event at N = 15 from 0.98 to
-/// 1.29, over issue 14's bound, so it is not in yet.
+/// candidate until its tick (branch `decision-stream`) makes all 400
+/// agree; it waits on two borderline tests (docs/perf.md, round 4).
 #[test]
 #[ignore]
 fn random_worlds_do_not_depend_on_the_grid() {
