@@ -7,9 +7,13 @@
 //! segment. Per trip (Wait -> Search to back in Wait) it reports, by state
 //! and zone, the time, the part of it spent rotating in place, and the
 //! avoidances; and, apart, how long searchers stay inside the nest on the
-//! trips that brought an item and on those that did not. Beside it, the
-//! mean-field model's trip (its mean legs). This is the decomposition the
-//! model's legs are derived against (docs/model.md §13.6).
+//! trips that brought an item and on those that did not; and where each
+//! delivery meets the rim band, as the arc along the rim from the point
+//! where its trip left the nest (the trip's first outward crossing of the
+//! rim), with how long the band held it and its avoidances there. Beside
+//! it, the mean-field model's trip (its mean legs). This is the
+//! decomposition the model's legs are derived against (docs/model.md
+//! §13.6).
 
 use crate::cli::LegsArgs;
 use crate::config_file::load_config_single;
@@ -22,6 +26,23 @@ use rayon::prelude::*;
 
 /// Zones by distance from the nest centre.
 const ZONES: [&str; 3] = ["nest", "rim band", "outside"];
+
+/// Bins of the arc (m, along the rim) between where a trip left the nest
+/// and where its delivery meets the rim band: the last is open-ended.
+const LANDING_BINS: [f64; 3] = [0.15, 0.30, 0.45];
+
+/// A delivery held in the rim band longer than this (s) counts as held.
+const HELD_S: f64 = 20.0;
+
+/// Deliveries by landing bin: count, seconds in the band until the
+/// deposit, how many were held longer than `HELD_S`, avoidances there.
+#[derive(Clone, Copy, Debug, Default)]
+struct Landings {
+    count: u64,
+    band_s: f64,
+    held: u64,
+    avoid: u64,
+}
 
 /// Sums over the trips of some runs.
 #[derive(Clone, Debug, Default)]
@@ -38,6 +59,7 @@ struct Tally {
     search_in_nest_failed: f64,
     trip_time_ok: f64,
     trip_time_failed: f64,
+    landings: [Landings; LANDING_BINS.len() + 1],
 }
 
 impl Tally {
@@ -56,6 +78,12 @@ impl Tally {
         self.search_in_nest_failed += o.search_in_nest_failed;
         self.trip_time_ok += o.trip_time_ok;
         self.trip_time_failed += o.trip_time_failed;
+        for (a, b) in self.landings.iter_mut().zip(&o.landings) {
+            a.count += b.count;
+            a.band_s += b.band_s;
+            a.held += b.held;
+            a.avoid += b.avoid;
+        }
     }
 }
 
@@ -66,6 +94,35 @@ struct Trip {
     loaded: bool,
     search_in_nest: f64,
     length: f64,
+    /// The bearing (from the nest centre) where the search first crossed
+    /// the rim outwards; and the time and bearing at which the delivery
+    /// entered the rim band, with its avoidances there since.
+    exit: Option<f64>,
+    entry: Option<(f64, f64)>,
+    band_avoid: u64,
+}
+
+/// The interval of t (unclipped) in which p0 + v t is within distance
+/// `rho` of `centre`; a standing robot is inside for all t or none.
+fn within(centre: [f64; 2], p0: [f64; 2], v: [f64; 2], rho: f64) -> Option<(f64, f64)> {
+    let (x, y) = (p0[0] - centre[0], p0[1] - centre[1]);
+    let a = v[0] * v[0] + v[1] * v[1];
+    let b = x * v[0] + y * v[1];
+    let c = x * x + y * y - rho * rho;
+    if a == 0.0 {
+        return (c < 0.0).then_some((f64::NEG_INFINITY, f64::INFINITY));
+    }
+    let disc = b * b - a * c;
+    if disc <= 0.0 {
+        return None;
+    }
+    let root = disc.sqrt();
+    Some(((-b - root) / a, (-b + root) / a))
+}
+
+/// The bearing from `centre` of p0 + v t.
+fn bearing(centre: [f64; 2], p0: [f64; 2], v: [f64; 2], t: f64) -> f64 {
+    (p0[1] + v[1] * t - centre[1]).atan2(p0[0] + v[0] * t - centre[0])
 }
 
 /// A trace sink that keeps the tally, not the records.
@@ -97,20 +154,55 @@ impl LegSink {
 
     /// Time within distance `rho` of the centre along p0 + v t, t in [0, dur].
     fn time_within(&self, p0: [f64; 2], v: [f64; 2], dur: f64, rho: f64) -> f64 {
-        let (x, y) = (p0[0] - self.centre[0], p0[1] - self.centre[1]);
-        let a = v[0] * v[0] + v[1] * v[1];
-        let b = x * v[0] + y * v[1];
-        let c = x * x + y * y - rho * rho;
-        if a == 0.0 {
-            return if c < 0.0 { dur } else { 0.0 };
+        within(self.centre, p0, v, rho).map_or(0.0, |(t1, t2)| (t2.min(dur) - t1.max(0.0)).max(0.0))
+    }
+
+    /// Where a trip leaves the nest and where its delivery meets the rim,
+    /// and the delivery's landing once it deposits (`Landings`).
+    fn follow_landing(&mut self, s: &kernel::trace::Segment, prev: State) {
+        let dur = s.t1 - s.t0;
+        let (rim, band, centre) = (self.radii[0], self.radii[1], self.centre);
+        let trip = &mut self.trips[s.robot];
+        if !trip.on {
+            return;
         }
-        let disc = b * b - a * c;
-        if disc <= 0.0 {
-            return 0.0;
+        match s.state {
+            State::Search if trip.exit.is_none() => {
+                // Inside at the start, out by the end: the outward root.
+                if let Some((t1, t2)) = within(centre, s.p0, s.v, rim) {
+                    if t1 <= 0.0 && t2 >= 0.0 && t2 < dur {
+                        trip.exit = Some(bearing(centre, s.p0, s.v, t2));
+                    }
+                }
+            }
+            State::Delivery if trip.entry.is_none() => {
+                if let Some((t1, t2)) = within(centre, s.p0, s.v, band) {
+                    if t1 <= dur && t2 >= 0.0 {
+                        let t = t1.max(0.0);
+                        trip.entry = Some((s.t0 + t, bearing(centre, s.p0, s.v, t)));
+                    }
+                }
+            }
+            State::Deposit if prev == State::Delivery => {
+                if let (Some(exit), Some((t, at))) = (trip.exit, trip.entry) {
+                    let turn = (at - exit + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+                        - std::f64::consts::PI;
+                    let arc = rim * turn.abs();
+                    let bin = LANDING_BINS.iter().filter(|b| arc >= **b).count();
+                    let l = &mut self.tally.landings[bin];
+                    l.count += 1;
+                    l.band_s += s.t0 - t;
+                    l.held += u64::from(s.t0 - t > HELD_S);
+                    l.avoid += trip.band_avoid;
+                }
+                trip.entry = None;
+            }
+            State::Search | State::Capture => trip.entry = None,
+            _ => {}
         }
-        let root = disc.sqrt();
-        let (t1, t2) = ((-b - root) / a, (-b + root) / a);
-        (t2.min(dur) - t1.max(0.0)).max(0.0)
+        if trip.entry.is_none() {
+            trip.band_avoid = 0;
+        }
     }
 
     fn segment(&mut self, s: &kernel::trace::Segment) {
@@ -139,6 +231,7 @@ impl LegSink {
             }
             *trip = Trip::default();
         }
+        self.follow_landing(s, prev);
         if dur <= 0.0 {
             return;
         }
@@ -172,6 +265,10 @@ impl LegSink {
         let p = [p0[0] + v[0] * (t - t0), p0[1] + v[1] * (t - t0)];
         let z = self.zone_of(p);
         self.tally.avoid[state.index()][z] += 1;
+        let trip = &mut self.trips[robot];
+        if trip.on && state == State::Delivery && trip.entry.is_some() {
+            trip.band_avoid += 1;
+        }
     }
 }
 
@@ -279,6 +376,25 @@ fn report(cfg: &Config, args: &LegsArgs, t: &Tally, rates: &model::solver::Rates
         t.search_in_nest_failed / t.trips_failed.max(1) as f64,
         t.trip_time_failed / t.trips_failed.max(1) as f64
     );
+    let landed: u64 = t.landings.iter().map(|l| l.count).sum();
+    out += "deliveries by the arc along the rim from where the trip left the nest to where it meets the rim band: share (seconds in the band, held there over 20 s, avoidances there)\n ";
+    for (k, l) in t.landings.iter().enumerate() {
+        let range = match k {
+            0 => format!("< {:.2} m", LANDING_BINS[0]),
+            k if k == LANDING_BINS.len() => format!(">= {:.2} m", LANDING_BINS[k - 1]),
+            k => format!("{:.2}-{:.2} m", LANDING_BINS[k - 1], LANDING_BINS[k]),
+        };
+        let n = l.count.max(1) as f64;
+        out += &format!(
+            " {range} {:.1} % ({:.1} s, {:.1} %, {:.2} av);",
+            100.0 * l.count as f64 / landed.max(1) as f64,
+            l.band_s / n,
+            100.0 * l.held as f64 / n,
+            l.avoid as f64 / n
+        );
+    }
+    out.pop();
+    out += &format!(" {landed} deliveries\n");
     out += &format!(
         "model: trip {:.1} s, delivered {:.3}; legs: exit {:.1} s (first trip {:.1} s), delivery {:.1} s, homing {:.1} s, sliding at the rim {:.2} s, {:.1} % of arrivals trapped for {:.1} s\n",
         rates.mean_trip_s,
@@ -325,6 +441,65 @@ mod tests {
     }
 
     #[test]
+    fn a_delivery_lands_where_its_band_entry_is_measured_from_its_exit() {
+        // One robot, by hand: waits on the rim at bearing 0, searches out
+        // through the rim at bearing 0, is carried (as a delivery from the
+        // point at bearing 0.5 rad, 1.4 m out) straight back to the
+        // centre, enters the rim band, avoids twice, is held there 25 s,
+        // deposits. The arc is R x 0.5 = 0.375 m: the third bin.
+        let cfg = Config::default();
+        let mut sink = LegSink::new(&cfg);
+        let c = sink.centre;
+        let r = cfg.nest_radius;
+        let band = r + RIM_BAND;
+        let seg = |t0: f64, t1: f64, p0: [f64; 2], v: [f64; 2], state: State| {
+            Record::Segment(kernel::trace::Segment {
+                robot: 0,
+                t0,
+                t1,
+                p0,
+                v,
+                state,
+                heading: None,
+                omega: None,
+            })
+        };
+        let inside = [c[0] + r - 0.1, c[1]];
+        sink.write(&seg(0.0, 10.0, inside, [0.0, 0.0], State::Wait));
+        // Out along +x at 0.1 m/s: crosses the rim 1 s in.
+        sink.write(&seg(10.0, 30.0, inside, [0.1, 0.0], State::Search));
+        let (a, far) = (0.5f64, 1.4);
+        let start = [c[0] + far * a.cos(), c[1] + far * a.sin()];
+        let inward = [-0.1 * a.cos(), -0.1 * a.sin()];
+        // Reaches the band's edge (far - band) / 0.1 s after t = 30.
+        let entry = 30.0 + (far - band) / 0.1;
+        sink.write(&seg(30.0, 31.0, start, inward, State::Delivery));
+        let later = [start[0] + inward[0], start[1] + inward[1]];
+        sink.write(&seg(31.0, entry + 25.0, later, inward, State::Delivery));
+        for t in [entry + 1.0, entry + 2.0] {
+            sink.write(&Record::Event(kernel::trace::EventRecord {
+                t,
+                kind: EventKind::Avoid,
+                robot: Some(0),
+                other: Some(1),
+            }));
+        }
+        let home = [c[0] + (r - 0.05) * a.cos(), c[1] + (r - 0.05) * a.sin()];
+        sink.write(&seg(
+            entry + 25.0,
+            entry + 26.0,
+            home,
+            [0.0, 0.0],
+            State::Deposit,
+        ));
+        let l = &sink.tally.landings;
+        assert_eq!(l.iter().map(|b| b.count).sum::<u64>(), 1);
+        assert_eq!(l[2].count, 1, "{l:?}");
+        assert!((l[2].band_s - 25.0).abs() < 1e-9, "{}", l[2].band_s);
+        assert_eq!((l[2].held, l[2].avoid), (1, 2));
+    }
+
+    #[test]
     fn the_tally_accounts_for_every_second_of_a_run() {
         // The zones split each state's time without loss: their sum is the
         // kernel's own state time (Diagnostics), to rounding.
@@ -353,5 +528,9 @@ mod tests {
         assert_eq!(avoided, counted);
         let trips = s.tally.trips_ok + s.tally.trips_failed;
         assert!(trips > 0 && trips <= res.diagnostics.trips_ended);
+        // Every delivery that left through the rim and deposited is in
+        // one landing bin.
+        let landed: u64 = s.tally.landings.iter().map(|l| l.count).sum();
+        assert!(landed > 0 && landed <= s.tally.trips_ok, "{landed}");
     }
 }
