@@ -10,7 +10,9 @@
 //! trips that brought an item and on those that did not; and where each
 //! delivery meets the rim band, as the arc along the rim from the point
 //! where its trip left the nest (the trip's first outward crossing of the
-//! rim), with how long the band held it and its avoidances there. Beside
+//! rim), with how long the band held it and its avoidances there; and how
+//! often a departure from the rim avoids within 3 s of leaving, by whether
+//! its first drive points outwards or inwards. Beside
 //! it, the mean-field model's trip (its mean legs). This is the
 //! decomposition the model's legs are derived against (docs/model.md
 //! §13.6).
@@ -60,7 +62,16 @@ struct Tally {
     trip_time_ok: f64,
     trip_time_failed: f64,
     landings: [Landings; LANDING_BINS.len() + 1],
+    /// Departures from the rim, by whether they first drove outwards
+    /// (index 1) or inwards (0): how many, and how many avoided within
+    /// `BLOCKED_S` of leaving.
+    departures: [u64; 2],
+    departures_blocked: [u64; 2],
 }
+
+/// A departure that avoids within this long (s) of leaving counts as
+/// blocked at the start.
+const BLOCKED_S: f64 = 3.0;
 
 impl Tally {
     fn add(&mut self, o: &Tally) {
@@ -78,6 +89,10 @@ impl Tally {
         self.search_in_nest_failed += o.search_in_nest_failed;
         self.trip_time_ok += o.trip_time_ok;
         self.trip_time_failed += o.trip_time_failed;
+        for k in 0..2 {
+            self.departures[k] += o.departures[k];
+            self.departures_blocked[k] += o.departures_blocked[k];
+        }
         for (a, b) in self.landings.iter_mut().zip(&o.landings) {
             a.count += b.count;
             a.band_s += b.band_s;
@@ -100,6 +115,12 @@ struct Trip {
     exit: Option<f64>,
     entry: Option<(f64, f64)>,
     band_avoid: u64,
+    /// A trip from the rim (the robot stood within `RIM_BAND` inside it):
+    /// when it left, whether its first drive pointed outwards, and whether
+    /// it avoided within `BLOCKED_S`.
+    from_rim: Option<f64>,
+    outwards: Option<bool>,
+    blocked_at_start: bool,
 }
 
 /// The interval of t (unclipped) in which p0 + v t is within distance
@@ -213,13 +234,26 @@ impl LegSink {
         self.last[s.robot] = (s.p0, s.v, s.t0, state);
         let trip = &mut self.trips[s.robot];
         if state == State::Search && prev == State::Wait {
+            let d = (s.p0[0] - self.centre[0]).hypot(s.p0[1] - self.centre[1]);
             *trip = Trip {
                 on: true,
+                from_rim: (d > self.radii[0] - RIM_BAND).then_some(s.t0),
                 ..Trip::default()
             };
         }
+        if state == State::Search && trip.from_rim.is_some() && trip.outwards.is_none() {
+            let (x, y) = (s.p0[0] - self.centre[0], s.p0[1] - self.centre[1]);
+            let radial = x * s.v[0] + y * s.v[1];
+            if s.v != [0.0, 0.0] {
+                trip.outwards = Some(radial > 0.0);
+            }
+        }
         if state == State::Wait && prev != State::Wait && trip.on {
             let t = *trip;
+            if let (Some(_), Some(out)) = (t.from_rim, t.outwards) {
+                self.tally.departures[usize::from(out)] += 1;
+                self.tally.departures_blocked[usize::from(out)] += u64::from(t.blocked_at_start);
+            }
             if t.loaded {
                 self.tally.trips_ok += 1;
                 self.tally.search_in_nest_ok.push(t.search_in_nest);
@@ -268,6 +302,9 @@ impl LegSink {
         let trip = &mut self.trips[robot];
         if trip.on && state == State::Delivery && trip.entry.is_some() {
             trip.band_avoid += 1;
+        }
+        if trip.from_rim.is_some_and(|t0| t <= t0 + BLOCKED_S) {
+            trip.blocked_at_start = true;
         }
     }
 }
@@ -395,6 +432,14 @@ fn report(cfg: &Config, args: &LegsArgs, t: &Tally, rates: &model::solver::Rates
     }
     out.pop();
     out += &format!(" {landed} deliveries\n");
+    let share = |k: usize| 100.0 * t.departures_blocked[k] as f64 / t.departures[k].max(1) as f64;
+    out += &format!(
+        "departures from the rim: {:.1} % first drive outwards, {:.1} % of those avoid within {BLOCKED_S} s of leaving ({:.1} % of those driving inwards); {} departures\n",
+        100.0 * t.departures[1] as f64 / (t.departures[0] + t.departures[1]).max(1) as f64,
+        share(1),
+        share(0),
+        t.departures[0] + t.departures[1]
+    );
     out += &format!(
         "model: trip {:.1} s, delivered {:.3}; legs: exit {:.1} s (first trip {:.1} s), delivery {:.1} s, homing {:.1} s, sliding at the rim {:.2} s, {:.1} % of arrivals trapped for {:.1} s\n",
         rates.mean_trip_s,
@@ -492,6 +537,17 @@ mod tests {
             [0.0, 0.0],
             State::Deposit,
         ));
+        sink.write(&seg(
+            entry + 26.0,
+            entry + 40.0,
+            home,
+            [0.0, 0.0],
+            State::Wait,
+        ));
+        // It left from the rim band's inner side, driving outwards, and
+        // avoided only later than 3 s after leaving.
+        assert_eq!(sink.tally.departures, [0, 1]);
+        assert_eq!(sink.tally.departures_blocked, [0, 0]);
         let l = &sink.tally.landings;
         assert_eq!(l.iter().map(|b| b.count).sum::<u64>(), 1);
         assert_eq!(l[2].count, 1, "{l:?}");

@@ -117,6 +117,14 @@ pub struct Encounters {
     pockets: Table,
     occupied: Table,
     trap_rate: Table,
+    /// By crowd size: the chance that a departure heading outwards from
+    /// the rim is clear of its neighbours (`outward_clear_exact`).
+    outward_clear: Table,
+    /// The foot-bot's front cone (rad): a neighbour beside a departure
+    /// sweeps through it only if the heading tilts towards it by more than
+    /// 90 deg minus the cone. None for the contact robot, whose departure
+    /// heading is chosen clear of its neighbours.
+    departure_cone: Option<f64>,
     n_total: f64,
 }
 
@@ -262,6 +270,15 @@ impl Encounters {
             pockets: Table::default(),
             occupied: Table::default(),
             trap_rate: Table::default(),
+            outward_clear: Table::default(),
+            departure_cone: match cfg.sensing {
+                kernel::config::SensingModel::Ir => Some(
+                    cfg.ir_front_cone_deg
+                        .to_radians()
+                        .min(std::f64::consts::FRAC_PI_2),
+                ),
+                _ => None,
+            },
             n_total: cfg.n_robots as f64,
         };
         // At most C / d robots fit on the rim; no more than N_T stand there.
@@ -271,7 +288,47 @@ impl Encounters {
         enc.occupied = Table::new(most, |n| enc.occupied_exact(n));
         let bounces = pocket_rates(cfg);
         enc.trap_rate = Table::new(most, |n| enc.trap_rate_exact(n, &bounces));
+        enc.outward_clear = Table::new(most, |n| enc.outward_clear_exact(n));
         enc
+    }
+
+    /// The chance that a foot-bot leaving the rim on an outward heading,
+    /// at alpha to the outward normal (uniform in +-90 deg), is clear of
+    /// the neighbour on the side it tilts to. That neighbour is s along the
+    /// rim (s = d + g, the Tonks spacing of `blocked_exact`, the departing
+    /// robot counted among the `n`), so the path passes its centre at
+    /// s cos(alpha) with the neighbour ahead of the robot; it sweeps
+    /// through the front cone c only if alpha > 90 deg - c, and then blocks
+    /// the path if s cos(alpha) < d: clear with chance
+    /// P(s >= d / cos(alpha)) = exp(-d (1 / cos(alpha) - 1) / mu).
+    fn outward_clear_exact(&self, n: f64) -> f64 {
+        let Some(cone) = self.departure_cone else {
+            return 1.0;
+        };
+        if n <= 1.0 {
+            return 1.0;
+        }
+        let (d, mu) = (0.5 * self.width, self.mean_gap(n));
+        let k = 360;
+        let half = std::f64::consts::FRAC_PI_2;
+        (0..k)
+            .map(|i| {
+                let a = (i as f64 + 0.5) / k as f64 * half;
+                if a <= half - cone {
+                    1.0
+                } else {
+                    (-d * (1.0 / a.cos() - 1.0) / mu).exp()
+                }
+            })
+            .sum::<f64>()
+            / k as f64
+    }
+
+    /// The chance that a departure from the rim is blocked at once by a
+    /// neighbour (it headed outwards, `outward_clear`), with `standing`
+    /// robots on the rim. It then turns to a new heading and leaves again.
+    pub fn rim_start_blocked(&self, standing: f64) -> f64 {
+        (1.0 - self.inwards) * (1.0 - self.outward_clear.at(standing))
     }
 
     /// Avoidances per second among `mobile` robots, of which `searching`
@@ -436,8 +493,11 @@ impl Encounters {
     /// blocked with chance b; a blocked robot is sent back with chance c
     /// ([`Encounters::rim_reflection`]), so it makes 1/(1 - c) attempts.
     pub fn per_rim_departure(&self, standing: f64) -> f64 {
+        // Blocked at the start a geometric number of times (each an
+        // avoidance), then across the nest with the share that heads in.
         let c = self.rim_reflection(standing);
-        self.inwards * self.rim_blocked(standing) / (1.0 - c)
+        let q = self.rim_start_blocked(standing).min(1.0 - 1e-9);
+        q / (1.0 - q) + self.inwards / (1.0 - q) * self.rim_blocked(standing) / (1.0 - c)
     }
 
     /// Avoidances of robots leaving the nest (`from_rim` and `from_start`
@@ -460,6 +520,46 @@ impl Encounters {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_outward_departure_is_blocked_as_drawn_neighbours_say() {
+        // Monte Carlo of the derivation's setting: the neighbour on the
+        // side the heading tilts to at s = d + Exp(mu) along the rim, the
+        // heading uniform over the outward half; blocked if the neighbour
+        // sweeps through the front cone (tilt beyond 90 deg - cone) and
+        // its centre passes within d of the path. 200,000 draws: sd below
+        // 0.0012. The contact robot is never blocked at the start.
+        use rand::{Rng, SeedableRng};
+        let cfg = Config::default();
+        let laws = TravelLaws::new(&cfg);
+        let enc = Encounters::new(&cfg, &laws);
+        let cone = cfg.ir_front_cone_deg.to_radians();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        let mut last = 1.0;
+        for standing in [4.0, 8.0, 12.0] {
+            let (d, mu) = (0.5 * enc.width, enc.mean_gap(standing));
+            let draws = 200_000;
+            let mut clear = 0u32;
+            for _ in 0..draws {
+                let a = rng.random::<f64>() * std::f64::consts::FRAC_PI_2;
+                let s = d - mu * rng.random::<f64>().ln();
+                let blocked = a > std::f64::consts::FRAC_PI_2 - cone && s * a.cos() < d;
+                clear += u32::from(!blocked);
+            }
+            let share = f64::from(clear) / f64::from(draws);
+            let model = enc.outward_clear.at(standing);
+            assert!(
+                (share - model).abs() < 0.006,
+                "{standing}: {share} against {model}"
+            );
+            assert!(model < last, "a denser rim blocks more");
+            last = model;
+        }
+        let mut contact = cfg.clone();
+        contact.sensing = kernel::config::SensingModel::Contact;
+        let enc = Encounters::new(&contact, &TravelLaws::new(&contact));
+        assert_eq!(enc.rim_start_blocked(8.0), 0.0);
+    }
 
     #[test]
     fn the_foot_bots_blocking_reach_is_its_front_rays_sweep() {

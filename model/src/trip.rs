@@ -39,20 +39,34 @@ pub struct TripLegs {
     pub homing: TickPmf,
 }
 
-/// Leaving from the rim: robots heading outwards are out at once (their
-/// heading was chosen clear of their neighbours); robots heading inwards
-/// cross the nest and meet the standing crowd on the far rim, which sends
-/// each attempt back across with chance `reflect`
+/// Leaving from the rim: robots heading outwards are out at once unless a
+/// neighbour blocks them at the start (chance `start_blocked` of all
+/// departures, `encounter::rim_start_blocked`; never for the contact robot,
+/// whose heading is chosen clear of its neighbours); a blocked one turns
+/// (`turn_s`) and leaves again as a fresh departure. Robots heading
+/// inwards cross the nest and meet the standing crowd on the far rim,
+/// which sends each attempt back across with chance `reflect`
 /// (`encounter::rim_reflection`) after a turn of `turn_s`
 /// (`encounter::reflection_turn_s`).
-fn rim_exit(laws: &TravelLaws, reflect: f64, turn_s: f64, dt: f64) -> TickPmf {
-    let out_at_once = laws.exit_rim.p[0];
+fn rim_exit(laws: &TravelLaws, start_blocked: f64, reflect: f64, turn_s: f64, dt: f64) -> TickPmf {
+    let outwards = laws.exit_rim.p[0];
+    let q = start_blocked.clamp(0.0, outwards.min(1.0 - 1e-9));
     // Each time it is sent back it first turns (the foot-bot: in place).
     let again = laws.crossing.delayed(turn_s, dt);
     let across = laws.crossing.retried(&again, reflect);
-    let mut p: Vec<f64> = across.p.iter().map(|x| x * (1.0 - out_at_once)).collect();
-    p[0] += out_at_once;
-    TickPmf { p }
+    // A departure not blocked at the start: out at once, or across.
+    let mut p: Vec<f64> = across
+        .p
+        .iter()
+        .map(|x| x * (1.0 - outwards) / (1.0 - q))
+        .collect();
+    p[0] += (outwards - q) / (1.0 - q);
+    let unblocked = TickPmf { p };
+    if q <= 0.0 {
+        return unblocked;
+    }
+    let turn = TickPmf::fixed(0).delayed(turn_s, dt);
+    unblocked.retried(&turn, q)
 }
 
 /// The law of a duration given that it is not zero ticks.
@@ -97,6 +111,7 @@ impl TripLegs {
         Self {
             exit_rim: rim_exit(
                 laws,
+                enc.rim_start_blocked(fb.standing),
                 enc.rim_reflection(fb.standing),
                 reflection_turn_s(cfg),
                 dt,
