@@ -488,13 +488,14 @@ impl Encounters {
         self.rim_blocked(standing) * self.reflected
     }
 
-    /// Avoidances of one robot leaving from the rim: those heading inwards
+    /// Avoidances of one robot leaving from the rim. A foot-bot heading
+    /// outwards is blocked by its neighbour at once with chance q
+    /// ([`Encounters::rim_start_blocked`]) and leaves again, so it is
+    /// blocked q / (1 - q) times before it goes. Those heading inwards
     /// reach the rim again across the nest, and every attempt to cross it is
     /// blocked with chance b; a blocked robot is sent back with chance c
     /// ([`Encounters::rim_reflection`]), so it makes 1/(1 - c) attempts.
     pub fn per_rim_departure(&self, standing: f64) -> f64 {
-        // Blocked at the start a geometric number of times (each an
-        // avoidance), then across the nest with the share that heads in.
         let c = self.rim_reflection(standing);
         let q = self.rim_start_blocked(standing).min(1.0 - 1e-9);
         q / (1.0 - q) + self.inwards / (1.0 - q) * self.rim_blocked(standing) / (1.0 - c)
