@@ -206,9 +206,7 @@ impl LegSink {
             }
             State::Deposit if prev == State::Delivery => {
                 if let (Some(exit), Some((t, at))) = (trip.exit, trip.entry) {
-                    let turn = (at - exit + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
-                        - std::f64::consts::PI;
-                    let arc = rim * turn.abs();
+                    let arc = rim * kernel::heading::wrap(at - exit).abs();
                     let bin = LANDING_BINS.iter().filter(|b| arc >= **b).count();
                     let l = &mut self.tally.landings[bin];
                     l.count += 1;
@@ -241,12 +239,14 @@ impl LegSink {
                 ..Trip::default()
             };
         }
-        if state == State::Search && trip.from_rim.is_some() && trip.outwards.is_none() {
+        // The first drive of a trip from the rim (turns in place come first).
+        if state == State::Search
+            && trip.from_rim.is_some()
+            && trip.outwards.is_none()
+            && s.v != [0.0, 0.0]
+        {
             let (x, y) = (s.p0[0] - self.centre[0], s.p0[1] - self.centre[1]);
-            let radial = x * s.v[0] + y * s.v[1];
-            if s.v != [0.0, 0.0] {
-                trip.outwards = Some(radial > 0.0);
-            }
+            trip.outwards = Some(x * s.v[0] + y * s.v[1] > 0.0);
         }
         if state == State::Wait && prev != State::Wait && trip.on {
             let t = *trip;

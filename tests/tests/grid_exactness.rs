@@ -110,7 +110,8 @@ fn traces_do_not_depend_on_the_grid_at_any_camera_range() {
 /// pair event in its slot draws a fresh decision candidate, and which
 /// slot holds a pair event depends on the cell crossings. Keeping a drawn
 /// candidate until its tick (branch `decision-stream`) makes all 400
-/// agree; it waits on two borderline tests (docs/perf.md, round 4).
+/// agree; it waits on the old mean-field suite's V_f bound (docs/perf.md,
+/// round 4).
 #[test]
 #[ignore]
 fn random_worlds_do_not_depend_on_the_grid() {
