@@ -119,36 +119,7 @@ impl Sim<'_> {
                 self.trace_event(EventKind::Lost, Some(i), Some(item));
                 self.after_capture(i);
             }
-            Event::NestEntered => {
-                let next = match self.world.robots[i].state {
-                    State::Delivery => {
-                        self.diag.trips_ok += 1;
-                        State::Deposit
-                    }
-                    _ => State::Wait,
-                };
-                let r = &self.world.robots[i];
-                self.diag.trips_ended += 1;
-                self.diag.trip_time += t - r.trip_start;
-                self.stand(i, next, Maneuver::Cruise);
-                let r = &mut self.world.robots[i];
-                let report = std::mem::take(&mut r.unreported);
-                if self.trace.enabled() {
-                    self.trace.write(&Record::Report(ReportRecord {
-                        t,
-                        robot: i,
-                        count: report,
-                    }));
-                }
-                // A report only raises thresholds (the `Policy` contract),
-                // so the decision box still holds whatever it changed. A
-                // sampled controller's tick reads the reports made before it.
-                if self.cfg.sampled_control {
-                    self.held_reports.push((i, report, t));
-                } else {
-                    self.policy.on_report(i, report, t);
-                }
-            }
+            Event::NestEntered => self.arrive(i),
             Event::TurnEnd => {
                 if let Maneuver::Turn { target, then, .. } = self.world.robots[i].maneuver {
                     if then != AfterTurn::Goal {
@@ -193,8 +164,7 @@ impl Sim<'_> {
                     self.set_state(i, State::Search);
                 }
                 self.trace_event(EventKind::Timeout, Some(i), None);
-                self.set_state(i, State::Return);
-                self.seek_goal(i);
+                self.head_home(i);
             }
             Event::DepositDone => {
                 self.ledger.credit_item();
@@ -576,6 +546,64 @@ impl Sim<'_> {
         }
     }
 
+    /// Robot `i` is home (every ground sensor on the nest): Deposit with
+    /// an item, else Wait; its trip ends and it reports its avoidances.
+    fn arrive(&mut self, i: usize) {
+        let t = self.now.t;
+        let next = match self.world.robots[i].state {
+            State::Delivery => {
+                self.diag.trips_ok += 1;
+                State::Deposit
+            }
+            _ => State::Wait,
+        };
+        let r = &self.world.robots[i];
+        self.diag.trips_ended += 1;
+        self.diag.trip_time += t - r.trip_start;
+        self.stand(i, next, Maneuver::Cruise);
+        let r = &mut self.world.robots[i];
+        let report = std::mem::take(&mut r.unreported);
+        if self.trace.enabled() {
+            self.trace.write(&Record::Report(ReportRecord {
+                t,
+                robot: i,
+                count: report,
+            }));
+        }
+        // A report only raises thresholds (the `Policy` contract),
+        // so the decision box still holds whatever it changed. A
+        // sampled controller's tick reads the reports made before it.
+        if self.cfg.sampled_control {
+            self.held_reports.push((i, report, t));
+        } else {
+            self.policy.on_report(i, report, t);
+        }
+    }
+
+    /// Robot `i` gives up its trip (T2, or F above the buffer) and heads
+    /// home. One already home arrives at once: the reference's controller
+    /// checks its ground sensors before its front rays, so a robot timing
+    /// out among the waiting crowd does not first avoid one of them.
+    fn head_home(&mut self, i: usize) {
+        self.set_state(i, State::Return);
+        if self.home(i) {
+            self.arrive(i);
+        } else {
+            self.seek_goal(i);
+        }
+    }
+
+    /// Whether every ground sensor of robot `i` is on the nest now.
+    fn home(&self, i: usize) -> bool {
+        let r = &self.world.robots[i];
+        let t = self.now.t;
+        let (p, rot) = (r.pos(t), nalgebra::Rotation2::new(r.heading_at(t)));
+        let (c, nest_r) = (self.world.nest_c, self.world.nest_r);
+        self.ground
+            .iter()
+            .all(|o| (p + rot * o - c).norm() < nest_r)
+    }
+
     /// A capturing robot lost its item (taken, or out of camera range):
     /// back to Search, or, past T2 with `capture_gives_up`, home.
     fn after_capture(&mut self, i: usize) {
@@ -583,8 +611,7 @@ impl Sim<'_> {
         let timed_out = self.cfg.capture_gives_up && self.now.t >= r.trip_start + self.t2;
         self.set_state(i, State::Search);
         if timed_out {
-            self.set_state(i, State::Return);
-            self.seek_goal(i);
+            self.head_home(i);
         } else if self.ir() {
             self.walk_on(i);
         }
@@ -879,8 +906,7 @@ impl Sim<'_> {
     fn abort_searches(&mut self) {
         for j in 0..self.world.robots.len() {
             if self.world.robots[j].state == State::Search {
-                self.set_state(j, State::Return);
-                self.seek_goal(j);
+                self.head_home(j);
             }
         }
     }

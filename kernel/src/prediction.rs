@@ -267,6 +267,16 @@ fn pair_may_beat(ring: &Ring, best: &Earliest, now: f64, a: &Robot, b: &Member, 
     }
 }
 
+/// A waiting robot's drawn candidate decision: the wait it belongs to (its
+/// start), the bound it was drawn under (its acceptance divides by it), and
+/// its tick (`None`: none before the mission ends).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Drawn {
+    since: f64,
+    pub(crate) p_bar: f64,
+    tick: Option<u64>,
+}
+
 impl Sim<'_> {
     /// Replaces robot `i`'s pending event with its earliest prediction.
     pub(crate) fn predict(&mut self, i: usize) {
@@ -581,7 +591,19 @@ impl Sim<'_> {
             return None;
         }
         let p_bar = self.decision_bound(i);
-        self.p_bar[i] = p_bar;
-        next_candidate(&mut self.world.streams[i].decision, from, until, p_bar)
+        // The candidate already drawn in this wait stands while its bound
+        // still holds (the new bound is no higher: reports only lower it),
+        // and is accepted against that bound. Thinning is memoryless, so a
+        // fresh draw would be as valid; keeping it makes the decision
+        // stream independent of how often the robot is re-predicted.
+        if let Some(d) = self.drawn[i] {
+            let holds = d.since == since && p_bar <= d.p_bar;
+            if holds && d.tick.is_none_or(|k| k >= from) {
+                return d.tick;
+            }
+        }
+        let tick = next_candidate(&mut self.world.streams[i].decision, from, until, p_bar);
+        self.drawn[i] = Some(Drawn { since, p_bar, tick });
+        tick
     }
 }

@@ -11,7 +11,9 @@
 //! The decision box (docs/model.md section 5): waiting robots draw decision
 //! candidates against one bound `p_bar` that holds while F stays at or above
 //! `f_low` and N_w at or below `nw_high` and the policy's thresholds do not
-//! fall (a T3 window). Only leaving the box re-draws every waiting robot.
+//! fall (a T3 window). Only leaving the box re-draws every waiting robot;
+//! otherwise a drawn candidate stands until its tick, however often its
+//! robot is re-predicted (which the grid decides).
 
 use crate::allocation::{Observables, Policy};
 use crate::config::Config;
@@ -42,6 +44,10 @@ const BOX_PERIODS: f64 = 2.0;
 /// How far (in eq. 5's theta) N_w may rise inside the box: `nw_high =
 /// N_w + max(1, ceil(BOX_THETA L))` for policies that read N_w.
 const BOX_THETA: f64 = 0.25;
+/// How far above F_d (relative) the floor of a box set above F_d + width
+/// lies: well clear of the 1e-12 by which `Sim::decision_bound` lowers a
+/// floor, so the bound of such a box is exactly 0.
+const ABOVE_FD_MARGIN: f64 = 1e-9;
 
 /// Cell side the grid aims for (m), never below the robots' obstacle range
 /// (food queries look as many cells further as the camera needs). Smaller
@@ -175,8 +181,12 @@ pub(crate) struct Sim<'a> {
     /// Each robot's earliest non-decision prediction from its last full
     /// prediction (a waiting robot's decision is re-drawn without it).
     pub geo: Vec<Option<(f64, Event)>>,
-    /// The bound each waiting robot's pending candidate was drawn with.
-    pub p_bar: Vec<f64>,
+    /// Each waiting robot's drawn candidate, kept until its tick comes or
+    /// the box is left: a robot re-predicted for any other reason (a stale
+    /// pair event in its slot, which the grid's crossings decide) reuses it
+    /// instead of drawing again, so runs do not depend on how often robots
+    /// are re-predicted (`prediction::next_decision`).
+    pub drawn: Vec<Option<crate::prediction::Drawn>>,
     /// Robots in Wait (any order) and each robot's place in that list.
     pub waiting: Vec<u32>,
     pub wait_pos: Vec<u32>,
@@ -311,7 +321,7 @@ impl<'a> Sim<'a> {
             box_invalid: false,
             grid,
             geo: vec![None; n],
-            p_bar: vec![0.0; n],
+            drawn: vec![None; n],
             waiting: (0..n as u32).collect(),
             wait_pos: (0..n as u32).collect(),
             capturers: vec![Vec::new(); world.food.len()],
@@ -429,9 +439,15 @@ impl<'a> Sim<'a> {
         let fd = self.cfg.desired_food;
         let width = BOX_MIN_WIDTH
             .max(BOX_PERIODS * self.ledger.food_slope().abs() * self.cfg.control_period);
-        // Well above F_d no draw can succeed (S <= 0): the floor is F_d
-        // itself and the bound is 0 (no candidates) until F falls to it.
-        let f_low = if f >= fd + width { fd } else { f - width };
+        // Well above F_d no draw can succeed (S <= 0): the floor sits just
+        // above F_d and the bound is 0 (no candidates) until F falls to it.
+        // Not at F_d itself: eq. 8 jumps at S = 0+ to 1 / (1 + e^(n theta)),
+        // so a bound taken a rounding below F_d would be that, not 0.
+        let f_low = if f >= fd + width {
+            fd + ABOVE_FD_MARGIN * fd.abs().max(1.0)
+        } else {
+            f - width
+        };
         let n = self.world.robots.len();
         let nw_high = if self.policy.reads_n_wait() {
             let dn = ((BOX_THETA * self.world.side).ceil() as usize).max(1);
@@ -456,6 +472,7 @@ impl<'a> Sim<'a> {
         self.set_box();
         for w in 0..self.waiting.len() {
             let i = self.waiting[w] as usize;
+            self.drawn[i] = None;
             self.predict_decision(i);
         }
     }
@@ -524,7 +541,11 @@ impl<'a> Sim<'a> {
     /// robot draws its next candidate.
     fn try_decision(&mut self, i: usize, tick: u64) -> bool {
         let p = self.p_now(i, tick);
-        let p_bar = self.p_bar[i];
+        // This candidate is spent, whatever the draw. (Only a drawn one is
+        // ever scheduled; a bound of 1 would make the tick's law exact.)
+        let drawn = self.drawn[i].take();
+        debug_assert!(drawn.is_some(), "robot {i}'s candidate was not drawn");
+        let p_bar = drawn.map_or(1.0, |d| d.p_bar);
         if p > p_bar * (1.0 + 1e-9) {
             self.bound_violations += 1;
         }
@@ -850,4 +871,44 @@ pub fn run(
     sim.start(seed);
     sim.run_loop()?;
     Ok(sim.finish())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::trace::NoTrace;
+    use crate::PolicyKind;
+
+    /// A box set while F stands above F_d + width must bound P_f by exactly
+    /// 0 (no candidates at all): eq. 8 is 0 for S <= 0 but jumps to
+    /// 1 / (1 + e^(n theta)) at S = 0+, so a floor on F_d itself, lowered
+    /// by `decision_bound`'s rounding guard, would bound by that instead.
+    #[test]
+    fn a_box_above_the_desired_food_draws_no_candidates() {
+        for policy in PolicyKind::ALL {
+            let cfg = Config {
+                initial_food: 20.9,
+                ..Config::default()
+            };
+            let mut sink = NoTrace;
+            let mut sim = Sim::new(
+                &cfg,
+                policy.build(&cfg, 1),
+                1,
+                &mut sink,
+                RunOptions::default(),
+            )
+            .unwrap();
+            sim.set_box();
+            assert!(sim.dbox.f_low > cfg.desired_food, "{policy}");
+            for i in 0..cfg.n_robots {
+                assert_eq!(sim.decision_bound(i), 0.0, "{policy} robot {i}");
+            }
+            // The floor the box had before: F_d itself bounds RTSM above 0.
+            sim.dbox.f_low = cfg.desired_food;
+            if policy == PolicyKind::Rtsm {
+                assert!(sim.decision_bound(0) > 1e-3);
+            }
+        }
+    }
 }

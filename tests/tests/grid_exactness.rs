@@ -1,7 +1,6 @@
-//! The spatial grid should be a pure accelerator: a run the same, byte for
-//! byte, whatever the number of cells (docs/model.md section 6). It is on
-//! the worlds of the two tests that run; the ignored third shows random
-//! worlds where it is not yet (a decision-stream effect, see there).
+//! The spatial grid is a pure accelerator: a run the same, byte for byte,
+//! whatever the number of cells (docs/model.md section 6), on the paper's
+//! world scaled up and on 400 random worlds.
 //!
 //! Method: the 4 m paper scenario scaled to 150 robots (side 12.6 m, the
 //! paper's density; the bench's scaling rule), 300 s, three policies and
@@ -103,17 +102,11 @@ fn traces_do_not_depend_on_the_grid_at_any_camera_range() {
 
 /// Random worlds of 64-203 robots (arena side, nest, camera 0.15-1 m, food
 /// count and policy drawn from `k`), 200 s each, one cell against the
-/// automatic grid. **Fails today** (ignored so CI can land, run with
-/// `--ignored`): 23 of the first 400 worlds differ (7 of 400 before the
-/// cells were sized for the robots, at 725c28b). The mechanism is known
-/// (docs/model.md section 6): a waiting robot re-predicted for a stale
-/// pair event in its slot draws a fresh decision candidate, and which
-/// slot holds a pair event depends on the cell crossings. Keeping a drawn
-/// candidate until its tick (branch `decision-stream`) makes all 400
-/// agree; it waits on the old mean-field suite's V_f bound (docs/perf.md,
-/// round 4).
+/// automatic grid. Before a drawn decision candidate was kept until its
+/// tick, 23 of these 400 differed: a waiting robot re-predicted for a
+/// stale pair event in its slot drew afresh, and which slot holds a pair
+/// event depends on the cell crossings (docs/model.md section 6).
 #[test]
-#[ignore]
 fn random_worlds_do_not_depend_on_the_grid() {
     let mut differ = Vec::new();
     for k in 0..400u64 {
