@@ -441,7 +441,7 @@ fn report(cfg: &Config, args: &LegsArgs, t: &Tally, rates: &model::solver::Rates
         t.departures[0] + t.departures[1]
     );
     out += &format!(
-        "model: trip {:.1} s, delivered {:.3}; legs: exit {:.1} s (first trip {:.1} s), delivery {:.1} s, homing {:.1} s, sliding at the rim {:.2} s, {:.1} % of arrivals trapped for {:.1} s\n",
+        "model: trip {:.1} s, delivered {:.3}; legs: exit {:.1} s (first trip {:.1} s), delivery {:.1} s, homing {:.1} s, sliding at the rim {:.2} s, {:.0} % of deliveries home by the gap they left through, {:.1} % of arrivals trapped for {:.1} s\n",
         rates.mean_trip_s,
         rates.trip_success,
         rates.exit_rim_s,
@@ -449,6 +449,7 @@ fn report(cfg: &Config, args: &LegsArgs, t: &Tally, rates: &model::solver::Rates
         rates.delivery_s,
         rates.homing_s,
         rates.arrival_delay_s,
+        100.0 * rates.own_gap_share,
         100.0 * rates.trapped_share,
         rates.trap_s
     );

@@ -154,7 +154,7 @@ pub fn table(label: &str, c: &Comparison, solve_ms: f64) -> String {
     );
     out += &format!(
         "rates: sighting {:.4}/s roaming ({:.4}/s over the first minute out), trip success {:.3}, mean trip {:.1} s, \
-         exit {:.1} s, delivery {:.1} s, homing {:.1} s (sliding at the rim {:.2} s; {:.1} % trapped there for {:.1} s), \
+         exit {:.1} s, delivery {:.1} s, homing {:.1} s (sliding at the rim {:.2} s; {:.0} % of deliveries home by the gap they left through; {:.1} % of arrivals trapped there for {:.1} s), \
          {} fixed-point iterations\n",
         r.find_rate_uniform,
         r.find_rate,
@@ -164,6 +164,7 @@ pub fn table(label: &str, c: &Comparison, solve_ms: f64) -> String {
         r.delivery_s,
         r.homing_s,
         r.arrival_delay_s,
+        100.0 * r.own_gap_share,
         100.0 * r.trapped_share,
         r.trap_s,
         r.iterations

@@ -461,6 +461,38 @@ impl Encounters {
         self.rim_crowd(standing, trapped).sliding * self.slide_steps()
     }
 
+    /// The chance that an arrival landing `offset` metres along the rim
+    /// from the point where it left lands between the same two neighbours,
+    /// with `standing` robots on the rim. It left through an open gap
+    /// (spacing s = d + g, g >= d); departures pass where no neighbour is
+    /// within d of their path, so they pick a gap by its passable width
+    /// s - 2d and a point uniformly across it. With g exponential (mean mu)
+    /// that width is Gamma(2, mu), and the landing stays inside the pair
+    /// with chance 1 for |offset| <= d, else E[(1 - a / W)^+] with
+    /// a = |offset| - d, which is exp(-a / mu).
+    pub fn in_own_gap(&self, standing: f64, offset: f64) -> f64 {
+        let (d, mu) = (0.5 * self.width, self.mean_gap(standing.max(1e-9)));
+        let excess = offset.abs() - d;
+        if excess <= 0.0 {
+            1.0
+        } else {
+            (-excess / mu).exp()
+        }
+    }
+
+    /// Avoidances of one robot arriving at the rim by the gap it left
+    /// through: that gap is open (the robot went out through it), so the
+    /// crowd never traps it, and it is blocked as often as an arrival that
+    /// lands in an open gap: the sliding share given no trap.
+    pub fn per_own_gap_arrival(&self, standing: f64, trapped: f64) -> f64 {
+        let crowd = self.rim_crowd(standing, trapped);
+        if crowd.trapped < 1.0 {
+            crowd.sliding / (1.0 - crowd.trapped) * self.slide_steps()
+        } else {
+            0.0
+        }
+    }
+
     /// The chance that an arrival at the rim is trapped between two
     /// standing robots until one of them leaves, `trapped` others being
     /// trapped already.
@@ -502,19 +534,21 @@ impl Encounters {
     }
 
     /// Avoidances of robots leaving the nest (`from_rim` and `from_start`
-    /// of them) and arriving at its rim, with `standing` robots on the rim
-    /// and `trapped` in its pockets (whose own avoidances are
-    /// [`Encounters::trapped_rate`] per second).
+    /// of them) and arriving at its rim (`at_crowd` at a point of the
+    /// crowd, `by_own_gap` by the gap they left through), with `standing`
+    /// robots on the rim and `trapped` in its pockets (whose own avoidances
+    /// are [`Encounters::trapped_rate`] per second).
     pub fn at_nest(
         &self,
         (from_rim, from_start): (f64, f64),
-        arriving: f64,
+        (at_crowd, by_own_gap): (f64, f64),
         standing: f64,
         trapped: f64,
     ) -> f64 {
         self.per_rim_departure(standing) * from_rim
             + self.exit_start * from_start * standing
-            + self.per_arrival(standing, trapped) * arriving
+            + self.per_arrival(standing, trapped) * at_crowd
+            + self.per_own_gap_arrival(standing, trapped) * by_own_gap
     }
 }
 
@@ -560,6 +594,40 @@ mod tests {
         contact.sensing = kernel::config::SensingModel::Contact;
         let enc = Encounters::new(&contact, &TravelLaws::new(&contact));
         assert_eq!(enc.rim_start_blocked(8.0), 0.0);
+    }
+
+    #[test]
+    fn a_landing_stays_in_its_own_gap_as_drawn_gaps_say() {
+        // Monte Carlo of the derivation's setting: gaps g = d + Exp(mu)
+        // beyond the hard core (open ones), picked by passable width
+        // g - d and crossed at a uniform point of it; the landing `offset`
+        // along the rim stays between the same two centres. 200,000 draws
+        // per offset: the chance's sd is below 0.0012.
+        use rand::{Rng, SeedableRng};
+        let cfg = Config::default();
+        let laws = TravelLaws::new(&cfg);
+        let enc = Encounters::new(&cfg, &laws);
+        let standing = 8.0;
+        let (d, mu) = (0.5 * enc.width, enc.mean_gap(standing));
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        for offset in [0.0, 0.5 * d, d, 1.5 * d, 2.0 * d, 3.0 * d] {
+            let mut inside = 0u32;
+            let draws = 200_000;
+            for _ in 0..draws {
+                // Width by length bias: the sum of two exponentials.
+                let w = -mu * (rng.random::<f64>().ln() + rng.random::<f64>().ln());
+                let at = d + rng.random::<f64>() * w;
+                let landing = at + offset;
+                inside += u32::from(landing >= 0.0 && landing <= w + 2.0 * d);
+            }
+            let share = f64::from(inside) / f64::from(draws);
+            let chance = enc.in_own_gap(standing, offset);
+            assert!(
+                (share - chance).abs() < 0.005,
+                "offset {offset}: {share} against {chance}"
+            );
+        }
+        assert_eq!(enc.in_own_gap(standing, -0.5 * d), 1.0);
     }
 
     #[test]

@@ -36,6 +36,9 @@ struct Streams {
     traps: ChaCha8Rng,
     /// Whether an item is in view as a trip starts, and which.
     in_view: ChaCha8Rng,
+    /// Whether a sighting is on the outward leg (home by the gap left
+    /// through).
+    on_leg: ChaCha8Rng,
 }
 
 impl Streams {
@@ -53,6 +56,7 @@ impl Streams {
             thresholds: stream(5),
             traps: stream(6),
             in_view: stream(7),
+            on_leg: stream(8),
         }
     }
 }
@@ -92,6 +96,8 @@ enum Step {
     To(State),
     /// Reaches the rim, where the crowd may trap it.
     AtRim,
+    /// Reaches the rim by the gap it left through: no crowd in the way.
+    AtOwnGap,
     /// Enters the nest (back from the rim, or freed from a trap).
     Arrive,
 }
@@ -195,18 +201,27 @@ fn in_view_outcome(in_view: &InView, u: f64) -> (usize, usize) {
 
 /// The plan of a trip that searches: out after `exit` ticks, a sighting at
 /// the first tick whose survival falls below `u`, then capture and
-/// delivery; or, at T2, home empty-handed.
+/// delivery (home by the gap it left through if `w` falls below the chance
+/// that the sighting was on the outward leg); or, at T2, home empty-handed.
+#[allow(clippy::too_many_arguments)]
 fn search_plan(
     legs: &TripLegs,
     exit: usize,
     unseen: &[f64],
     u: f64,
+    w: f64,
     delivery: &Draw,
     homing: &Draw,
     rng: &mut ChaCha8Rng,
 ) -> Vec<(usize, Step)> {
-    let sighting = exit + unseen.partition_point(|s| *s >= u);
+    let out = unseen.partition_point(|s| *s >= u);
+    let sighting = exit + out;
     if sighting <= legs.timeout {
+        let at_rim = if w < legs.own_gap_at(out) {
+            Step::AtOwnGap
+        } else {
+            Step::AtRim
+        };
         let delivered = sighting + legs.capture;
         let home = delivered + delivery.sample(rng);
         let mut plan = Vec::with_capacity(3);
@@ -214,7 +229,7 @@ fn search_plan(
             plan.push((sighting, Step::To(State::Capture)));
         }
         plan.push((delivered, Step::To(State::Delivery)));
-        plan.push((home, Step::AtRim));
+        plan.push((home, at_rim));
         plan
     } else {
         // T2 ends inside the nest (still on the way out, or roaming there):
@@ -304,7 +319,7 @@ pub fn run(cfg: &Config, policy: PolicyKind, setup: &Setup, stride: usize, seed:
         let trapped_now = trapped.len();
 
         // Scheduled steps during (t_{k-1}, t_k].
-        let (mut contacts, mut arrivals) = (0usize, 0usize);
+        let (mut contacts, mut own_gap, mut arrivals) = (0usize, 0usize, 0usize);
         for (i, step) in std::mem::take(&mut calendar[k]) {
             let to = match step {
                 Step::To(to) => to,
@@ -329,6 +344,10 @@ pub fn run(cfg: &Config, policy: PolicyKind, setup: &Setup, stride: usize, seed:
                             continue;
                         }
                     }
+                    arrival(i, &robots[i], legs.deposit, k, &mut calendar)
+                }
+                Step::AtOwnGap => {
+                    own_gap += 1;
                     arrival(i, &robots[i], legs.deposit, k, &mut calendar)
                 }
                 Step::Arrive => arrival(i, &robots[i], legs.deposit, k, &mut calendar),
@@ -360,7 +379,7 @@ pub fn run(cfg: &Config, policy: PolicyKind, setup: &Setup, stride: usize, seed:
             ) + enc.trapped_rate(standing as f64) * trapped_now as f64)
             + enc.at_nest(
                 (last_departures.0 as f64, last_departures.1 as f64),
-                contacts as f64,
+                (contacts as f64, own_gap as f64),
                 standing as f64,
                 trapped_now as f64,
             );
@@ -431,13 +450,19 @@ pub fn run(cfg: &Config, policy: PolicyKind, setup: &Setup, stride: usize, seed:
                 };
                 let plan: Vec<(usize, Step)> = if let Some(w) = seen {
                     let (capture, delivery) = in_view_outcome(&legs.in_view, w);
+                    let home = if rng.on_leg.random::<f64>() < legs.in_view_own_gap {
+                        Step::AtOwnGap
+                    } else {
+                        Step::AtRim
+                    };
                     vec![
                         (0, Step::To(State::Capture)),
                         (capture, Step::To(State::Delivery)),
-                        (capture + delivery, Step::AtRim),
+                        (capture + delivery, home),
                     ]
                 } else {
-                    search_plan(legs, exit, unseen, u, delivery, homing, &mut rng.trips)
+                    let w: f64 = rng.on_leg.random();
+                    search_plan(legs, exit, unseen, u, w, delivery, homing, &mut rng.trips)
                 };
                 counts[State::Wait.index()] -= 1;
                 counts[State::Search.index()] += 1;

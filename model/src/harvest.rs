@@ -205,6 +205,9 @@ impl InView {
 #[derive(Clone, Debug, PartialEq)]
 pub struct SearchHazard {
     pub per_tick: Vec<f64>,
+    /// The chance that a sighting in tick `tau` after leaving happens on
+    /// the outward leg (`on_leg[tau - 1]`); past the end, 0 (roaming).
+    pub on_leg: Vec<f64>,
     /// Expected time a searcher spends on its outward leg (s): until the
     /// wall or a sighting, whichever comes first.
     pub outward_s: f64,
@@ -234,21 +237,32 @@ impl SearchHazard {
         let longest = legs.iter().cloned().fold(0.0, f64::max);
         let ticks = (longest / v / dt).ceil() as usize + 1;
         // Survival per heading, then of the mixture over headings.
-        let mut hazard_sum = vec![0.0; HEADINGS];
+        let mut hazard_sum = vec![0.0f64; HEADINGS];
         let mut survival = Vec::with_capacity(ticks + 1);
         survival.push(1.0);
         let mut outward_s = 0.0;
+        let mut on_leg = Vec::with_capacity(ticks);
         for tau in 1..=ticks {
             let r = laws.seeing_radius + v * (tau as f64 - 0.5) * dt;
+            let mut leg_sightings = 0.0;
             for (k, l) in legs.iter().enumerate() {
                 let rate = if v * tau as f64 * dt <= *l {
                     sweep * layout.density(r)
                 } else {
                     roam
                 };
+                if v * tau as f64 * dt <= *l {
+                    leg_sightings += (-hazard_sum[k]).exp() * -(-rate * dt).exp_m1();
+                }
                 hazard_sum[k] += rate * dt;
             }
             let s = hazard_sum.iter().map(|h| (-h).exp()).sum::<f64>() / HEADINGS as f64;
+            let sightings = survival[tau - 1] - s;
+            on_leg.push(if sightings > 0.0 {
+                (leg_sightings / HEADINGS as f64 / sightings).min(1.0)
+            } else {
+                0.0
+            });
             survival.push(s);
             outward_s += dt
                 * legs
@@ -266,7 +280,43 @@ impl SearchHazard {
         per_tick.push(-(-roam * dt).exp_m1());
         Self {
             per_tick,
+            on_leg,
             outward_s,
+        }
+    }
+
+    /// The chance that a sighting in tick `tau >= 1` after leaving happens
+    /// on the outward leg: the searcher then carries its item home along
+    /// the leg it went out by (docs/model.md §13.2, "Home by the gap it
+    /// left through").
+    pub fn on_leg_at(&self, tau: usize) -> f64 {
+        self.on_leg
+            .get(tau.saturating_sub(1))
+            .copied()
+            .unwrap_or(0.0)
+    }
+
+    /// The share of the sightings within `max` ticks out that happen on
+    /// the outward leg.
+    pub fn leg_share(&self, max: usize) -> f64 {
+        self.share(&self.on_leg, max)
+    }
+
+    /// The share of the sightings within `max` ticks out that have the
+    /// property whose chance in tick `tau` is `chance[tau - 1]` (0 past its
+    /// end).
+    pub fn share(&self, chance: &[f64], max: usize) -> f64 {
+        let s = self.survival(max);
+        let (mut leg, mut all) = (0.0, 0.0);
+        for tau in 1..=max {
+            let p = s[tau - 1] - s[tau];
+            leg += p * chance.get(tau - 1).copied().unwrap_or(0.0);
+            all += p;
+        }
+        if all > 0.0 {
+            leg / all
+        } else {
+            0.0
         }
     }
 
@@ -337,6 +387,53 @@ mod tests {
             assert!(p >= 0.0 && (c as f64) <= most_capture + 1.0);
             assert!((d as f64) <= (rc + arrival_depth(&cfg)) / cfg.robot_speed / dt + 1.0);
         }
+    }
+
+    #[test]
+    fn the_leg_share_is_that_of_searchers_drawn_one_by_one() {
+        // A Monte Carlo of the searcher the hazard describes: a uniform
+        // heading, the local rate along its straight leg, the roaming rate
+        // past its end; the share of the sightings within 30 s that fall
+        // on the leg. 40,000 searchers: the share's sd is below 0.003.
+        use rand::{Rng, SeedableRng};
+        let (cfg, laws) = setup();
+        let traffic = Traffic {
+            departures: 0.2,
+            roaming: 2.0,
+        };
+        let layout = Layout::new(&cfg, &laws, traffic);
+        let hazard = SearchHazard::with_layout(&cfg, &laws, &layout);
+        let (dt, v) = (cfg.control_period, cfg.robot_speed);
+        let (sweep, roam) = (2.0 * cfg.camera_range * v, uniform_rate(&cfg, &laws));
+        let max = 300;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let (mut on_leg, mut sighted) = (0u32, 0u32);
+        for _ in 0..40_000 {
+            let a = rng.random::<f64>() * std::f64::consts::TAU;
+            let l = leg(&cfg, &laws, a);
+            for tau in 1..=max {
+                let along = v * tau as f64 * dt <= l;
+                let rate = if along {
+                    sweep * layout.density(laws.seeing_radius + v * (tau as f64 - 0.5) * dt)
+                } else {
+                    roam
+                };
+                if rng.random::<f64>() < -(-rate * dt).exp_m1() {
+                    sighted += 1;
+                    on_leg += u32::from(along);
+                    break;
+                }
+            }
+        }
+        let share = f64::from(on_leg) / f64::from(sighted);
+        let expected = hazard.leg_share(max);
+        assert!(share > 0.05 && share < 0.95, "share {share}");
+        assert!(
+            (share - expected).abs() < 0.012,
+            "{share} against {expected}"
+        );
+        // Past the longest leg every sighting is a roaming one.
+        assert_eq!(hazard.on_leg_at(hazard.on_leg.len() + 1), 0.0);
     }
 
     fn setup() -> (Config, TravelLaws) {

@@ -81,8 +81,11 @@ pub struct Rates {
     /// Mean side-stepping of an arrival that slides past the crowd on the
     /// rim (s), self-consistent.
     pub arrival_delay_s: f64,
-    /// Share of arrivals trapped at the rim, and their mean stay (s), in
-    /// the steady state (`steady`).
+    /// Share of the deliveries that come home by the gap they left
+    /// through, past no crowd (docs/model.md §13.2).
+    pub own_gap_share: f64,
+    /// Share of arrivals at the rim trapped there, and their mean stay
+    /// (s), in the steady state (`steady`).
     pub trapped_share: f64,
     pub trap_s: f64,
     /// Fixed-point iterations it took.
@@ -140,8 +143,9 @@ pub struct Solution {
 
 /// The quantities the equations read back from the departures so far,
 /// as channels of one [`Future`].
-const CHANNELS: usize = 6;
-/// Reaching the rim with an item, and empty-handed.
+const CHANNELS: usize = 7;
+/// Reaching the rim with an item at a point of the crowd (not by the gap
+/// the robot left through), and empty-handed.
 const LOADED_AT_RIM: usize = 0;
 const EMPTY_AT_RIM: usize = 1;
 const SEARCHING: usize = 2;
@@ -152,13 +156,17 @@ const MOBILE: usize = 3;
 const EXITING: usize = 4;
 /// Searchers whose T2 ends inside the nest: in at once, no rim.
 const EMPTY_INSIDE: usize = 5;
+/// Reaching the rim with an item by the gap the robot left through: the
+/// crowd neither traps nor blocks it (docs/model.md §13.2).
+const LOADED_OWN_GAP: usize = 6;
 
 /// A trip's kernels as [`Future`] channels.
 fn packed(k: &TripKernels) -> Vec<[f64; CHANNELS]> {
     (0..k.len())
         .map(|a| {
             let mut row = [0.0; CHANNELS];
-            row[LOADED_AT_RIM] = k.loaded_at_rim[a];
+            row[LOADED_AT_RIM] = k.loaded_at_rim[a] - k.loaded_own_gap[a];
+            row[LOADED_OWN_GAP] = k.loaded_own_gap[a];
             row[EMPTY_AT_RIM] = k.empty_at_rim[a];
             row[EMPTY_INSIDE] = k.empty_inside[a];
             row[SEARCHING] = k.occupancy[State::Search.index()][a];
@@ -321,6 +329,9 @@ fn integrate(
         .iter_mut()
         .for_each(|o| *o = vec![0.0; outputs + 1]);
 
+    let own_gap: f64 = from_rim.loaded_own_gap.iter().sum();
+    let loaded: f64 = from_rim.loaded_at_rim.iter().sum();
+    let at_rim = loaded + from_rim.empty_at_rim.iter().sum::<f64>();
     let mut sol = Solution {
         times: Vec::with_capacity(outputs),
         occupancy: Default::default(),
@@ -339,7 +350,9 @@ fn integrate(
             find_rate_uniform: harvest::uniform_rate(cfg, laws),
             find_rate: legs.search.mean_rate(60.0, dt),
             arrival_delay_s: enc.per_arrival(fb.standing, fb.trapped) * cfg.side_step_time,
-            trapped_share: enc.trapped_share(fb.standing, fb.trapped),
+            own_gap_share: own_gap / loaded.max(1e-12),
+            trapped_share: enc.trapped_share(fb.standing, fb.trapped)
+                * (1.0 - own_gap / at_rim.max(1e-12)),
             trap_s: 0.0,
             iterations: 1,
             trip_success: from_rim.success(),
@@ -379,7 +392,10 @@ fn integrate(
         let waiting_on_rim = (n_wait - lattice).max(0.0);
         let standing = waiting_on_rim + depositing.iter().sum::<f64>();
         let trapped = trapped_loaded + trapped_empty;
-        let contacts = now_[LOADED_AT_RIM] + now_[EMPTY_AT_RIM];
+        let contacts = (
+            now_[LOADED_AT_RIM] + now_[EMPTY_AT_RIM],
+            now_[LOADED_OWN_GAP],
+        );
         let avoid = dt * enc.rate(before[MOBILE], before[SEARCHING], before[EXITING], standing)
             + enc.at_nest((last.rim, last.start), contacts, standing, trapped)
             + dt * enc.trapped_rate(standing) * trapped;
@@ -401,7 +417,7 @@ fn integrate(
         let (free_loaded, free_empty) = (trapped_loaded * freed, trapped_empty * freed);
         trapped_loaded += p_trap * now_[LOADED_AT_RIM] - free_loaded;
         trapped_empty += p_trap * now_[EMPTY_AT_RIM] - free_empty;
-        let to_deposit = (1.0 - p_trap) * now_[LOADED_AT_RIM] + free_loaded;
+        let to_deposit = (1.0 - p_trap) * now_[LOADED_AT_RIM] + free_loaded + now_[LOADED_OWN_GAP];
         let empty_home = (1.0 - p_trap) * now_[EMPTY_AT_RIM] + free_empty + now_[EMPTY_INSIDE];
         // A robot that reached the nest at t_k is credited deposit_time later.
         let credit = if legs.deposit == 0 {

@@ -41,8 +41,10 @@ pub struct Steady {
     /// Robots in Wait, and arrivals trapped at the rim.
     pub waiting: f64,
     pub trapped: f64,
-    /// Trips per second that end at the rim.
+    /// Trips per second that end at the rim at a point of the crowd, and
+    /// by the gap they left through.
     pub rim_arrivals: f64,
+    pub own_gap_arrivals: f64,
 }
 
 impl Steady {
@@ -61,7 +63,10 @@ impl Steady {
         let exit_time = trip.exiting.iter().sum::<f64>() * dt;
         let trip_time = trip.mean_length() * dt;
         // Trips that end at the rim (not those whose T2 ends inside the nest).
-        let at_rim = trip.loaded_at_rim.iter().sum::<f64>() + trip.empty_at_rim.iter().sum::<f64>();
+        // Those back by the gap they left through are never trapped.
+        let own_gap = trip.loaded_own_gap.iter().sum::<f64>();
+        let at_rim = trip.loaded_at_rim.iter().sum::<f64>() - own_gap
+            + trip.empty_at_rim.iter().sum::<f64>();
         let at = |d: f64| {
             let mobile = d * mobile_time;
             let depositing = d * trip.success() * cfg.deposit_time;
@@ -87,6 +92,7 @@ impl Steady {
                 waiting,
                 trapped: free - waiting,
                 rim_arrivals: d * at_rim,
+                own_gap_arrivals: d * own_gap,
             }
         };
         // Net energy per second at D trips per second: positive while the
@@ -119,7 +125,12 @@ impl Steady {
     pub fn avoidances(&self, enc: &Encounters) -> f64 {
         let d = self.departures;
         enc.rate(self.mobile, self.searching, self.exiting, self.standing)
-            + enc.at_nest((d, 0.0), self.rim_arrivals, self.standing, self.trapped)
+            + enc.at_nest(
+                (d, 0.0),
+                (self.rim_arrivals, self.own_gap_arrivals),
+                self.standing,
+                self.trapped,
+            )
             + enc.trapped_rate(self.standing) * self.trapped
     }
 }

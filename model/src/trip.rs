@@ -27,6 +27,12 @@ pub struct TripLegs {
     /// An item already in view as a trip from the rim starts: captured and
     /// delivered at once, no search (outcomes in ticks, `harvest::InView`).
     pub in_view: InView,
+    /// The chance that a sighting in tick `tau` out (`own_gap[tau - 1]`)
+    /// is on the outward leg and brings the robot home inside the gap it
+    /// left through (`own_gap_by_tick`); past the end, 0. And the same
+    /// chance for the deliveries of `in_view`.
+    pub own_gap: Vec<f64>,
+    pub in_view_own_gap: f64,
     /// T2 in ticks.
     pub timeout: usize,
     pub capture: usize,
@@ -69,6 +75,104 @@ fn rim_exit(laws: &TravelLaws, start_blocked: f64, reflect: f64, turn_s: f64, dt
     unblocked.retried(&turn, q)
 }
 
+/// Whether the robot's deliveries come home by the gap they left through
+/// (docs/model.md §13.6, "Home by the gap it left through"): the contact
+/// robot's do. The mechanism's premise is that an arrival inside its own
+/// open gap passes the crowd at once, and the kernel's traces bear that
+/// out for the contact robot only (`analysis legs`, deliveries within
+/// 0.15 m of their exit: 4.0 s in the rim band and 1.8 % held over 20 s at
+/// ideal-L3 ARTM). The foot-bot's IR ring reacts to the gap's edges: 10-15
+/// s in the band, 4-7 avoidances and 6-11 % held over 20 s there, time the
+/// model does not derive yet. So for the foot-bot every arrival lands
+/// uniformly on the ring, whose over-trapping is then the lesser error
+/// (the design with the mechanism for both robots is in §13.6).
+fn own_gap_applies(cfg: &Config) -> bool {
+    cfg.sensing != kernel::config::SensingModel::Ir
+}
+
+/// Midpoints of `n` equal parts of (-pi/2, pi/2).
+fn half_turn(n: usize) -> impl Iterator<Item = f64> {
+    (0..n).map(move |k| ((k as f64 + 0.5) / n as f64 - 0.5) * std::f64::consts::PI)
+}
+
+/// The chance, by tick out, that a searcher sights on its outward leg and
+/// comes home inside the gap it left through (docs/model.md §13.2, "Home
+/// by the gap it left through"). It crosses the rim at E on a heading at
+/// alpha to the outward normal, uniform in +-90 deg (a uniform heading
+/// from the rim, straight out or across the nest: a chord meets the circle
+/// at the same angle at both ends); at a sighting it is max(0, r - R)
+/// along it (r the leg's distance from the centre in `SearchHazard`), and
+/// its item lies `capture` ahead of it at a bearing beta from its heading
+/// (items enter the camera disc across its front, with density cos(beta)
+/// / 2). It carries the item straight to the centre, so it meets the rim
+/// at the item's angle, R Delta along the rim from E, and is inside its
+/// gap with `Encounters::in_own_gap`.
+fn own_gap_by_tick(
+    cfg: &Config,
+    laws: &TravelLaws,
+    enc: &Encounters,
+    standing: f64,
+    search: &SearchHazard,
+) -> Vec<f64> {
+    let (radius, v, dt) = (cfg.nest_radius, cfg.robot_speed, cfg.control_period);
+    let capture = (cfg.camera_range - cfg.robot_radius - cfg.food_radius).max(0.0);
+    let bearings: Vec<(f64, f64)> = if capture > 0.0 {
+        let b: Vec<f64> = half_turn(24).collect();
+        let total: f64 = b.iter().map(|x| x.cos()).sum();
+        b.iter().map(|x| (*x, x.cos() / total)).collect()
+    } else {
+        vec![(0.0, 1.0)]
+    };
+    let headings: Vec<f64> = half_turn(48).collect();
+    (1..=search.on_leg.len())
+        .map(|tau| {
+            let on_leg = search.on_leg_at(tau);
+            if on_leg == 0.0 {
+                return 0.0;
+            }
+            let r = laws.seeing_radius + v * (tau as f64 - 0.5) * dt;
+            let along = (r - radius).max(0.0);
+            let mut inside = 0.0;
+            for a in &headings {
+                for (b, w) in &bearings {
+                    let x = radius + along * a.cos() + capture * (a + b).cos();
+                    let y = along * a.sin() + capture * (a + b).sin();
+                    inside += w * enc.in_own_gap(standing, radius * y.atan2(x));
+                }
+            }
+            on_leg * inside / headings.len() as f64
+        })
+        .collect()
+}
+
+/// The chance that an item in view as a trip starts brings its robot home
+/// inside the gap it left: the item uniform over the camera disc around
+/// the waiting spot, outside the keep-out circle (`harvest::InView`), home
+/// straight to the centre.
+fn in_view_own_gap(cfg: &Config, enc: &Encounters, standing: f64) -> f64 {
+    let (radius, rc) = (cfg.nest_radius, cfg.camera_range);
+    let spot = radius - arrival_depth(cfg);
+    let keep = radius + cfg.food_radius;
+    let n = 64;
+    let (mut inside, mut area) = (0.0, 0.0);
+    for i in 0..n {
+        let rho = (i as f64 + 0.5) / n as f64 * rc;
+        for k in 0..2 * n {
+            let phi = (k as f64 + 0.5) / (2 * n) as f64 * std::f64::consts::TAU;
+            let (x, y) = (spot + rho * phi.cos(), rho * phi.sin());
+            if x.hypot(y) > keep {
+                inside += rho * enc.in_own_gap(standing, radius * y.atan2(x));
+                area += rho;
+            }
+        }
+    }
+    if area > 0.0 {
+        inside / area
+    } else {
+        1.0
+    }
+}
+
 /// The law of a duration given that it is not zero ticks.
 fn outside(pmf: &TickPmf) -> TickPmf {
     let rest = 1.0 - pmf.p[0];
@@ -99,25 +203,51 @@ impl TripLegs {
         // Each side-step of an arrival that slides past the crowd takes
         // `side_step_time`; the trapped ones are held by the solver. Past
         // the rim, the foot-bot drives on until its ground sensors are in.
-        let sliding_s = enc.per_arrival(fb.standing, fb.trapped) * side_step_cycle(cfg);
-        let arrival_delay = sliding_s + arrival_depth(cfg) / cfg.robot_speed;
+        // Deliveries that come home by the gap they left through (the
+        // in-view ones, and the share of the searches that sight on the
+        // outward leg) side-step as arrivals into an open gap do
+        // (docs/model.md §13.2); the in-view ones include the depth already.
+        let cycle = side_step_cycle(cfg);
+        let sliding_s = enc.per_arrival(fb.standing, fb.trapped) * cycle;
+        let own_gap_s = enc.per_own_gap_arrival(fb.standing, fb.trapped) * cycle;
         let layout = Layout::new(cfg, laws, fb.traffic);
-        // The in-view deliveries include the depth already; they slide too.
         let mut in_view = InView::new(cfg, &layout);
-        let slide = ticks(sliding_s);
+        // Only the contact robot comes home by its own gap (see
+        // `own_gap_applies`); the foot-bot lands uniformly, as before.
+        let applies = own_gap_applies(cfg);
+        let in_view_own_gap = if applies {
+            in_view_own_gap(cfg, enc, fb.standing)
+        } else {
+            0.0
+        };
+        let slide = ticks(in_view_own_gap * own_gap_s + (1.0 - in_view_own_gap) * sliding_s);
         for o in &mut in_view.outcomes {
             o.1 += slide;
         }
+        let search = SearchHazard::with_layout(cfg, laws, &layout);
+        let exit_rim = rim_exit(
+            laws,
+            enc.rim_start_blocked(fb.standing),
+            enc.rim_reflection(fb.standing),
+            reflection_turn_s(cfg),
+            dt,
+        );
+        let own_gap = if applies {
+            own_gap_by_tick(cfg, laws, enc, fb.standing, &search)
+        } else {
+            vec![0.0; search.on_leg.len()]
+        };
+        let searching = (cfg.t2_steps as usize).saturating_sub(exit_rim.mean().round() as usize);
+        let by_own_gap = search.share(&own_gap, searching.max(1));
+        let arrival_delay = (1.0 - by_own_gap) * sliding_s
+            + by_own_gap * own_gap_s
+            + arrival_depth(cfg) / cfg.robot_speed;
         Self {
-            exit_rim: rim_exit(
-                laws,
-                enc.rim_start_blocked(fb.standing),
-                enc.rim_reflection(fb.standing),
-                reflection_turn_s(cfg),
-                dt,
-            ),
+            own_gap,
+            in_view_own_gap,
+            exit_rim,
             exit_start: laws.exit_start.clone(),
-            search: SearchHazard::with_layout(cfg, laws, &layout),
+            search,
             in_view,
             timeout: cfg.t2_steps as usize,
             capture: ticks((cfg.camera_range - touch).max(0.0) / cfg.robot_speed),
@@ -126,6 +256,15 @@ impl TripLegs {
             homing_inside: laws.homing.p[0],
             homing: outside(&laws.homing).delayed(arrival_delay, dt),
         }
+    }
+
+    /// The chance that a sighting in tick `tau >= 1` out brings the robot
+    /// home inside the gap it left through.
+    pub fn own_gap_at(&self, tau: usize) -> f64 {
+        self.own_gap
+            .get(tau.saturating_sub(1))
+            .copied()
+            .unwrap_or(0.0)
     }
 
     pub fn exit(&self, start: Start) -> &TickPmf {
@@ -149,6 +288,10 @@ pub struct TripKernels {
     /// Reaches the rim with an item, and empty-handed (the solver decides
     /// there which arrivals the crowd traps, `encounter::trapped_share`).
     pub loaded_at_rim: Vec<f64>,
+    /// Of `loaded_at_rim`, those back by the gap they left through (the
+    /// item sighted on the outward leg, or in view at the start): no crowd
+    /// stands in their way.
+    pub loaded_own_gap: Vec<f64>,
     pub empty_at_rim: Vec<f64>,
     /// Enters the nest at T2 from inside it (no rim on the way).
     pub empty_inside: Vec<f64>,
@@ -214,6 +357,19 @@ impl TripKernels {
         for a in 1..=k2 {
             found[a] = searching[a - 1] - searching[a];
         }
+        // Of those, the sightings on the outward leg: exited at e, sighted
+        // tau = a - e ticks out.
+        let mut found_on_leg = vec![0.0; len];
+        for (a, f) in found_on_leg.iter_mut().enumerate().take(k2 + 1).skip(1) {
+            *f = searchers
+                * (1..=a)
+                    .map(|tau| {
+                        exit.p.get(a - tau).copied().unwrap_or(0.0)
+                            * (out[tau - 1] - out[tau])
+                            * legs.own_gap_at(tau)
+                    })
+                    .sum::<f64>();
+        }
         let timed_out = searching[k2];
         searching[k2] = 0.0;
         // The items in view at once: into Capture at age 0, out of it and
@@ -260,10 +416,12 @@ impl TripKernels {
 
         let searched = shift(&found, legs.capture);
         let mut at_nest_loaded = convolve(&searched, &legs.delivery);
+        let mut own_gap = convolve(&shift(&found_on_leg, legs.capture), &legs.delivery);
         let mut delivering = searched;
         for a in 0..len {
             delivering[a] += grabbed_at_once[a];
             at_nest_loaded[a] += home_at_once[a];
+            own_gap[a] += home_at_once[a] * legs.in_view_own_gap;
         }
         let credit = shift(&at_nest_loaded, legs.deposit);
         // At T2, searchers still on their way out are inside the nest; of
@@ -297,6 +455,7 @@ impl TripKernels {
             to_wait,
             credit,
             loaded_at_rim: at_nest_loaded,
+            loaded_own_gap: own_gap,
             empty_at_rim: at_nest_empty,
             empty_inside,
             exiting,
@@ -328,9 +487,12 @@ mod tests {
             exit_start: exit,
             search: SearchHazard {
                 per_tick: vec![0.01],
+                on_leg: vec![0.5; 100],
                 outward_s: 0.0,
             },
             in_view: InView::default(),
+            own_gap: vec![0.5; 100],
+            in_view_own_gap: 1.0,
             timeout: 600,
             capture: 2,
             delivery,
