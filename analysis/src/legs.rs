@@ -12,8 +12,11 @@
 //! where its trip left the nest (the trip's first outward crossing of the
 //! rim), with how long the band held it and its avoidances there; and how
 //! often a departure from the rim avoids within 3 s of leaving, by whether
-//! its first drive points outwards or inwards. Beside
-//! it, the mean-field model's trip (its mean legs). This is the
+//! its first drive points outwards or inwards; and the search by phase
+//! (in the nest and its band, on the outward leg, after the first wall:
+//! the wall's slab crossing is exact too), with the sightings in each and
+//! the items lost to another robot during Capture. Beside
+//! it, the mean-field model's trip (its mean legs) and sighting rates. This is the
 //! decomposition the model's legs are derived against (docs/model.md
 //! §13.6).
 
@@ -35,6 +38,25 @@ const LANDING_BINS: [f64; 3] = [0.15, 0.30, 0.45];
 
 /// A delivery held in the rim band longer than this (s) counts as held.
 const HELD_S: f64 = 20.0;
+
+/// A searcher whose centre comes this close to a wall (m) has met it: the
+/// foot-bot's front rays reach 0.185 m from its centre, so it is turning
+/// away by then. Its search is on its outward leg until then, roaming after.
+const WALL_MET: f64 = 0.3;
+
+/// Items are counted where they lie from this time on (s): the start's
+/// uniform layout has been harvested by then.
+const LAYOUT_FROM_S: f64 = 120.0;
+
+/// Bins of distance from the nest centre for the items' layout, from the
+/// keep-out circle to the farthest corner, and the side of the grid that
+/// gives each bin's area.
+const LAYOUT_BINS: usize = 8;
+const AREA_GRID: usize = 400;
+
+/// Search phases: inside the nest or its rim band, on the outward leg
+/// beyond it (before the first wall), and after the first wall.
+const PHASES: [&str; 3] = ["nest and rim band", "outward leg", "after the first wall"];
 
 /// Deliveries by landing bin: count, seconds in the band until the
 /// deposit, how many were held longer than `HELD_S`, avoidances there.
@@ -67,6 +89,20 @@ struct Tally {
     /// `BLOCKED_S` of leaving.
     departures: [u64; 2],
     departures_blocked: [u64; 2],
+    /// Searching by phase (`PHASES`): seconds and sightings (a Search
+    /// segment followed by Capture or Delivery); seconds after the first
+    /// wall with the camera disc over a wall (centre within camera range).
+    search_s: [f64; 3],
+    sightings: [u64; 3],
+    after_wall_at_wall_s: f64,
+    /// Items lost to another robot during Capture, and ended trips by
+    /// [whether a loss happened][delivered].
+    lost: u64,
+    trips_by_loss: [[u64; 2]; 2],
+    /// Item-seconds by distance bin (`Layout`) from `LAYOUT_FROM_S` to
+    /// the end of the run, and the seconds counted.
+    item_s: [f64; LAYOUT_BINS],
+    layout_s: f64,
 }
 
 /// A departure that avoids within this long (s) of leaving counts as
@@ -92,7 +128,20 @@ impl Tally {
         for k in 0..2 {
             self.departures[k] += o.departures[k];
             self.departures_blocked[k] += o.departures_blocked[k];
+            for ok in 0..2 {
+                self.trips_by_loss[k][ok] += o.trips_by_loss[k][ok];
+            }
         }
+        for k in 0..3 {
+            self.search_s[k] += o.search_s[k];
+            self.sightings[k] += o.sightings[k];
+        }
+        self.after_wall_at_wall_s += o.after_wall_at_wall_s;
+        self.lost += o.lost;
+        for (a, b) in self.item_s.iter_mut().zip(&o.item_s) {
+            *a += b;
+        }
+        self.layout_s += o.layout_s;
         for (a, b) in self.landings.iter_mut().zip(&o.landings) {
             a.count += b.count;
             a.band_s += b.band_s;
@@ -121,6 +170,10 @@ struct Trip {
     from_rim: Option<f64>,
     outwards: Option<bool>,
     blocked_at_start: bool,
+    /// Whether the search has met a wall (`WALL_MET`), and whether an item
+    /// was lost to another robot on this trip.
+    met_wall: bool,
+    lost: bool,
 }
 
 /// The interval of t (unclipped) in which p0 + v t is within distance
@@ -141,6 +194,77 @@ fn within(centre: [f64; 2], p0: [f64; 2], v: [f64; 2], rho: f64) -> Option<(f64,
     Some(((-b - root) / a, (-b + root) / a))
 }
 
+/// The interval of t (unclipped) in which p0 + v t lies in the square
+/// [lo, hi]^2: two slabs, each an interval of a linear motion.
+fn in_square(p0: [f64; 2], v: [f64; 2], lo: f64, hi: f64) -> Option<(f64, f64)> {
+    let (mut t1, mut t2) = (f64::NEG_INFINITY, f64::INFINITY);
+    for k in 0..2 {
+        if v[k] == 0.0 {
+            if p0[k] < lo || p0[k] > hi {
+                return None;
+            }
+        } else {
+            let (a, b) = ((lo - p0[k]) / v[k], (hi - p0[k]) / v[k]);
+            t1 = t1.max(a.min(b));
+            t2 = t2.min(a.max(b));
+        }
+    }
+    (t1 <= t2).then_some((t1, t2))
+}
+
+/// The length of [a, b] outside the interval `inside`.
+fn outside_of(a: f64, b: f64, inside: Option<(f64, f64)>) -> f64 {
+    let covered = inside.map_or(0.0, |(t1, t2)| (t2.min(b) - t1.max(a)).max(0.0));
+    (b - a - covered).max(0.0)
+}
+
+/// The annuli about the nest centre where items can lie (item centres in
+/// the robot-centre square, item discs outside the nest), in
+/// `LAYOUT_BINS` equal widths from the keep-out radius to the farthest
+/// corner: (inner radius, width, area in m^2) by grid quadrature.
+struct Layout {
+    inner: f64,
+    width: f64,
+    area: [f64; LAYOUT_BINS],
+}
+
+impl Layout {
+    fn new(cfg: &Config) -> Self {
+        let c = cfg.nest_center();
+        let (lo, hi) = (cfg.robot_radius, cfg.arena_side - cfg.robot_radius);
+        let inner = cfg.nest_radius + cfg.food_radius;
+        let far = (lo - c[0])
+            .hypot(lo - c[1])
+            .max((hi - c[0]).hypot(hi - c[1]));
+        let width = (far - inner) / LAYOUT_BINS as f64;
+        let cell = (hi - lo) / AREA_GRID as f64;
+        let mut area = [0.0; LAYOUT_BINS];
+        for i in 0..AREA_GRID {
+            for j in 0..AREA_GRID {
+                let x = lo + (i as f64 + 0.5) * cell - c[0];
+                let y = lo + (j as f64 + 0.5) * cell - c[1];
+                if let Some(k) = Self::bin_of(inner, width, x.hypot(y)) {
+                    area[k] += cell * cell;
+                }
+            }
+        }
+        Self { inner, width, area }
+    }
+
+    fn bin_of(inner: f64, width: f64, d: f64) -> Option<usize> {
+        (d > inner).then(|| (((d - inner) / width) as usize).min(LAYOUT_BINS - 1))
+    }
+
+    fn bin(&self, d: f64) -> Option<usize> {
+        Self::bin_of(self.inner, self.width, d)
+    }
+
+    /// A bin's mid radius.
+    fn mid(&self, k: usize) -> f64 {
+        self.inner + (k as f64 + 0.5) * self.width
+    }
+}
+
 /// The bearing from `centre` of p0 + v t.
 fn bearing(centre: [f64; 2], p0: [f64; 2], v: [f64; 2], t: f64) -> f64 {
     (p0[1] + v[1] * t - centre[1]).atan2(p0[0] + v[0] * t - centre[0])
@@ -150,6 +274,12 @@ fn bearing(centre: [f64; 2], p0: [f64; 2], v: [f64; 2], t: f64) -> f64 {
 struct LegSink {
     centre: [f64; 2],
     radii: [f64; 2],
+    /// Arena side and camera range, for the search phases; the items'
+    /// annuli, and the run's end.
+    side: f64,
+    camera: f64,
+    layout: Layout,
+    end: f64,
     tally: Tally,
     trips: Vec<Trip>,
     /// Each robot's last segment (p0, v, t0, state), for where an
@@ -162,6 +292,10 @@ impl LegSink {
         Self {
             centre: cfg.nest_center(),
             radii: [cfg.nest_radius, cfg.nest_radius + RIM_BAND],
+            side: cfg.arena_side,
+            camera: cfg.camera_range,
+            layout: Layout::new(cfg),
+            end: cfg.duration(),
             tally: Tally::default(),
             trips: vec![Trip::default(); cfg.n_robots],
             last: vec![([0.0; 2], [0.0; 2], 0.0, State::Wait); cfg.n_robots],
@@ -224,6 +358,42 @@ impl LegSink {
         }
     }
 
+    /// A search segment's time by phase (`PHASES`), and the first wall.
+    fn follow_search(&mut self, s: &kernel::trace::Segment) {
+        let dur = s.t1 - s.t0;
+        let (band, side, camera) = (self.radii[1], self.side, self.camera);
+        let beyond = |a: f64, b: f64| {
+            let inner = within(self.centre, s.p0, s.v, band)
+                .map_or(0.0, |(t1, t2)| (t2.min(b) - t1.max(a)).max(0.0));
+            (b - a - inner).max(0.0)
+        };
+        let trip = &mut self.trips[s.robot];
+        let met_at = if trip.met_wall {
+            0.0
+        } else {
+            // The first instant outside the square WALL_MET from the walls.
+            match in_square(s.p0, s.v, WALL_MET, side - WALL_MET) {
+                Some((t1, t2)) if t1 <= 0.0 => t2.clamp(0.0, dur),
+                _ => 0.0,
+            }
+        };
+        let met = trip.met_wall || met_at < dur;
+        trip.met_wall = met;
+        let (leg, after) = (
+            beyond(0.0, met_at),
+            if met { beyond(met_at, dur) } else { 0.0 },
+        );
+        self.tally.search_s[0] += (dur - leg - after).max(0.0);
+        self.tally.search_s[1] += leg;
+        self.tally.search_s[2] += after;
+        if met {
+            let clear = in_square(s.p0, s.v, camera, side - camera);
+            // Inside the band the search is the nest's phase, not this one.
+            let at_wall = outside_of(met_at, dur, clear);
+            self.tally.after_wall_at_wall_s += at_wall.min(after);
+        }
+    }
+
     fn segment(&mut self, s: &kernel::trace::Segment) {
         let dur = s.t1 - s.t0;
         let state = s.state;
@@ -254,6 +424,7 @@ impl LegSink {
                 self.tally.departures[usize::from(out)] += 1;
                 self.tally.departures_blocked[usize::from(out)] += u64::from(t.blocked_at_start);
             }
+            self.tally.trips_by_loss[usize::from(t.lost)][usize::from(t.loaded)] += 1;
             if t.loaded {
                 self.tally.trips_ok += 1;
                 self.tally.search_in_nest_ok.push(t.search_in_nest);
@@ -266,6 +437,21 @@ impl LegSink {
             *trip = Trip::default();
         }
         self.follow_landing(s, prev);
+        if self.trips[s.robot].on {
+            if prev == State::Search && matches!(state, State::Capture | State::Delivery) {
+                let phase = if self.zone_of(s.p0) < 2 {
+                    0
+                } else if self.trips[s.robot].met_wall {
+                    2
+                } else {
+                    1
+                };
+                self.tally.sightings[phase] += 1;
+            }
+            if state == State::Search {
+                self.follow_search(s);
+            }
+        }
         if dur <= 0.0 {
             return;
         }
@@ -322,6 +508,20 @@ impl TraceSink for LegSink {
                     self.avoidance(robot, e.t);
                 }
             }
+            Record::Food(f) => {
+                let from = f.t_spawn.max(LAYOUT_FROM_S);
+                let to = f.t_taken.unwrap_or(self.end).min(self.end);
+                let d = (f.p[0] - self.centre[0]).hypot(f.p[1] - self.centre[1]);
+                if let (Some(k), true) = (self.layout.bin(d), to > from) {
+                    self.tally.item_s[k] += to - from;
+                }
+            }
+            Record::Event(e) if e.kind == EventKind::Lost => {
+                if let Some(robot) = e.robot {
+                    self.tally.lost += 1;
+                    self.trips[robot].lost |= self.trips[robot].on;
+                }
+            }
             _ => {}
         }
     }
@@ -347,6 +547,7 @@ pub fn command(args: &LegsArgs) -> Result<(), CliError> {
             let seed = args.first_seed + r;
             let mut sink = LegSink::new(&cfg);
             let res = kernel::run_policy(&cfg, policy, seed, &mut sink, RunOptions::default());
+            sink.tally.layout_s = (cfg.duration() - LAYOUT_FROM_S).max(0.0);
             pb.inc(1);
             res.map(|_| sink.tally)
                 .map_err(|e| CliError::Failed(format!("seed {seed}: {e}")))
@@ -358,7 +559,10 @@ pub fn command(args: &LegsArgs) -> Result<(), CliError> {
         total.add(t);
     }
     let solution = model::solve(&cfg, policy, model::Options::default());
+    let laws = model::geometry::TravelLaws::new(&cfg);
+    let items = model::harvest::Layout::new(&cfg, &laws, solution.feedback.traffic);
     print!("{}", report(&cfg, args, &total, &solution.rates));
+    print!("{}", layout_report(&cfg, &total, &items));
     Ok(())
 }
 
@@ -440,6 +644,37 @@ fn report(cfg: &Config, args: &LegsArgs, t: &Tally, rates: &model::solver::Rates
         share(0),
         t.departures[0] + t.departures[1]
     );
+    out += "searching by phase: seconds per trip, sightings per trip and per second\n ";
+    for (k, name) in PHASES.iter().enumerate() {
+        let secs = t.search_s[k];
+        out += &format!(
+            " {name} {:.2} s, {:.3} ({:.4}/s);",
+            secs / trips,
+            t.sightings[k] as f64 / trips,
+            t.sightings[k] as f64 / secs.max(1e-9)
+        );
+    }
+    out.pop();
+    out += &format!(
+        "; after the first wall, {:.0} % of the time within camera range of a wall\n",
+        100.0 * t.after_wall_at_wall_s / t.search_s[2].max(1e-9)
+    );
+    let success = |k: usize| {
+        let [failed, ok] = t.trips_by_loss[k];
+        (ok + failed, ok as f64 / (ok + failed).max(1) as f64)
+    };
+    let ((clean, clean_ok), (lossy, lossy_ok)) = (success(0), success(1));
+    out += &format!(
+        "items lost to another robot during capture: {} ({:.3} per trip); trips without a loss deliver {:.3} ({clean} trips), with one {:.3} ({lossy} trips)\n",
+        t.lost,
+        t.lost as f64 / trips,
+        clean_ok,
+        lossy_ok
+    );
+    out += &format!(
+        "model: roaming sighting rate {:.4}/s (uniform items), {:.4}/s over the first minute out\n",
+        rates.find_rate_uniform, rates.find_rate
+    );
     out += &format!(
         "model: trip {:.1} s, delivered {:.3}; legs: exit {:.1} s (first trip {:.1} s), delivery {:.1} s, homing {:.1} s, sliding at the rim {:.2} s, {:.0} % of deliveries home by the gap they left through, {:.1} % of arrivals trapped for {:.1} s\n",
         rates.mean_trip_s,
@@ -453,6 +688,30 @@ fn report(cfg: &Config, args: &LegsArgs, t: &Tally, rates: &model::solver::Rates
         100.0 * rates.trapped_share,
         rates.trap_s
     );
+    out
+}
+
+/// The items' time-averaged density by distance from the nest centre,
+/// the kernel's beside the model's layout (`harvest::Layout`) at the
+/// traffic its solution predicts.
+fn layout_report(cfg: &Config, t: &Tally, items: &model::harvest::Layout) -> String {
+    let layout = Layout::new(cfg);
+    let total: f64 = layout.area.iter().sum();
+    let mut out = format!(
+        "items by distance from the nest centre after {LAYOUT_FROM_S} s, per m^2, kernel / model (uniform {:.3}):\n ",
+        cfg.n_food as f64 / total
+    );
+    for k in 0..LAYOUT_BINS {
+        let kernel = t.item_s[k] / t.layout_s.max(1e-9) / layout.area[k].max(1e-12);
+        out += &format!(
+            " {:.2} m {:.3} / {:.3};",
+            layout.mid(k),
+            kernel,
+            items.density(layout.mid(k))
+        );
+    }
+    out.pop();
+    out.push('\n');
     out
 }
 
@@ -484,6 +743,65 @@ mod tests {
         // A miss.
         let far = [c[0] - 1.0, c[1] + 0.8];
         assert_eq!(s.time_within(far, [0.1, 0.0], 30.0, 0.75), 0.0);
+    }
+
+    #[test]
+    fn a_search_is_split_at_its_first_wall_and_its_sightings_by_phase() {
+        // One robot, by hand, in the default arena (side 4, nest at (2, 2),
+        // radius 0.75, band to 1.0, camera 0.5): out along +x from x = 2.7
+        // (band left at x = 3.0, t = 13; the wall met at x = 3.7, t = 20)
+        // to x = 3.9, along the wall to y = 3.0, sights (Capture), loses
+        // the item to another robot, searches back inwards to x = 3.2
+        // (within camera range of the wall until x = 3.5, t = 37), sights
+        // again and delivers.
+        let cfg = Config::default();
+        let mut sink = LegSink::new(&cfg);
+        let seg = |t0: f64, t1: f64, p0: [f64; 2], v: [f64; 2], state: State| {
+            Record::Segment(kernel::trace::Segment {
+                robot: 0,
+                t0,
+                t1,
+                p0,
+                v,
+                state,
+                heading: None,
+                omega: None,
+            })
+        };
+        let still = [0.0, 0.0];
+        sink.write(&seg(0.0, 10.0, [2.7, 2.0], still, State::Wait));
+        sink.write(&seg(10.0, 22.0, [2.7, 2.0], [0.1, 0.0], State::Search));
+        sink.write(&seg(22.0, 32.0, [3.9, 2.0], [0.0, 0.1], State::Search));
+        sink.write(&seg(32.0, 33.0, [3.9, 3.0], [0.0, 0.1], State::Capture));
+        sink.write(&Record::Event(kernel::trace::EventRecord {
+            t: 33.0,
+            kind: EventKind::Lost,
+            robot: Some(0),
+            other: Some(7),
+        }));
+        sink.write(&seg(33.0, 40.0, [3.9, 3.1], [-0.1, 0.0], State::Search));
+        sink.write(&seg(40.0, 41.0, [3.2, 3.1], still, State::Capture));
+        sink.write(&seg(
+            41.0,
+            60.0,
+            [3.2, 3.1],
+            [-0.05, -0.05],
+            State::Delivery,
+        ));
+        sink.write(&seg(60.0, 61.0, [2.25, 2.15], still, State::Deposit));
+        sink.write(&seg(61.0, 70.0, [2.25, 2.15], still, State::Wait));
+        let t = &sink.tally;
+        for (got, want) in t.search_s.iter().zip([3.0, 7.0, 19.0]) {
+            assert!((got - want).abs() < 1e-9, "{:?}", t.search_s);
+        }
+        assert_eq!(t.sightings, [0, 0, 2]);
+        assert!(
+            (t.after_wall_at_wall_s - 16.0).abs() < 1e-9,
+            "{}",
+            t.after_wall_at_wall_s
+        );
+        assert_eq!(t.lost, 1);
+        assert_eq!(t.trips_by_loss, [[0, 0], [0, 1]]);
     }
 
     #[test]
@@ -589,5 +907,16 @@ mod tests {
         // one landing bin.
         let landed: u64 = s.tally.landings.iter().map(|l| l.count).sum();
         assert!(landed > 0 && landed <= s.tally.trips_ok, "{landed}");
+        // Every search starts from Wait, so the phases split all of the
+        // Search time; the trips that ended are split by their losses.
+        let phases: f64 = s.tally.search_s.iter().sum();
+        let search = res.diagnostics.state_time[State::Search.index()];
+        assert!(
+            (phases - search).abs() <= 1e-6 * search,
+            "{phases} against {search}"
+        );
+        assert!(s.tally.sightings.iter().sum::<u64>() > 0);
+        let by_loss: u64 = s.tally.trips_by_loss.iter().flatten().sum();
+        assert_eq!(by_loss, trips);
     }
 }
