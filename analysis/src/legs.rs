@@ -44,10 +44,6 @@ const HELD_S: f64 = 20.0;
 /// away by then. Its search is on its outward leg until then, roaming after.
 const WALL_MET: f64 = 0.3;
 
-/// Items are counted where they lie from this time on (s): the start's
-/// uniform layout has been harvested by then.
-const LAYOUT_FROM_S: f64 = 120.0;
-
 /// Bins of distance from the nest centre for the items' layout, from the
 /// keep-out circle to the farthest corner, and the side of the grid that
 /// gives each bin's area.
@@ -99,8 +95,9 @@ struct Tally {
     /// [whether a loss happened][delivered].
     lost: u64,
     trips_by_loss: [[u64; 2]; 2],
-    /// Item-seconds by distance bin (`Layout`) from `LAYOUT_FROM_S` to
-    /// the end of the run, and the seconds counted.
+    /// Item-seconds by distance bin (`Layout`) over the whole mission
+    /// (the model's layout is the mission's average), and the seconds
+    /// counted.
     item_s: [f64; LAYOUT_BINS],
     layout_s: f64,
 }
@@ -509,7 +506,7 @@ impl TraceSink for LegSink {
                 }
             }
             Record::Food(f) => {
-                let from = f.t_spawn.max(LAYOUT_FROM_S);
+                let from = f.t_spawn;
                 let to = f.t_taken.unwrap_or(self.end).min(self.end);
                 let d = (f.p[0] - self.centre[0]).hypot(f.p[1] - self.centre[1]);
                 if let (Some(k), true) = (self.layout.bin(d), to > from) {
@@ -547,7 +544,7 @@ pub fn command(args: &LegsArgs) -> Result<(), CliError> {
             let seed = args.first_seed + r;
             let mut sink = LegSink::new(&cfg);
             let res = kernel::run_policy(&cfg, policy, seed, &mut sink, RunOptions::default());
-            sink.tally.layout_s = (cfg.duration() - LAYOUT_FROM_S).max(0.0);
+            sink.tally.layout_s = cfg.duration();
             pb.inc(1);
             res.map(|_| sink.tally)
                 .map_err(|e| CliError::Failed(format!("seed {seed}: {e}")))
@@ -672,8 +669,8 @@ fn report(cfg: &Config, args: &LegsArgs, t: &Tally, rates: &model::solver::Rates
         lossy_ok
     );
     out += &format!(
-        "model: roaming sighting rate {:.4}/s (uniform items), {:.4}/s over the first minute out\n",
-        rates.find_rate_uniform, rates.find_rate
+        "model: sighting rate {:.4}/s over the first minute out, {:.4}/s on the second leg (after the first wall), {:.4}/s roaming past it (uniform items)\n",
+        rates.find_rate, rates.find_rate_second_leg, rates.find_rate_uniform
     );
     out += &format!(
         "model: trip {:.1} s, delivered {:.3}; legs: exit {:.1} s (first trip {:.1} s), delivery {:.1} s, homing {:.1} s, sliding at the rim {:.2} s, {:.0} % of deliveries home by the gap they left through, {:.1} % of arrivals trapped for {:.1} s\n",
@@ -698,7 +695,7 @@ fn layout_report(cfg: &Config, t: &Tally, items: &model::harvest::Layout) -> Str
     let layout = Layout::new(cfg);
     let total: f64 = layout.area.iter().sum();
     let mut out = format!(
-        "items by distance from the nest centre after {LAYOUT_FROM_S} s, per m^2, kernel / model (uniform {:.3}):\n ",
+        "items by distance from the nest centre over the mission, per m^2, kernel / model (uniform {:.3}):\n ",
         cfg.n_food as f64 / total
     );
     for k in 0..LAYOUT_BINS {

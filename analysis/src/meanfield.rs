@@ -153,11 +153,12 @@ pub fn table(label: &str, c: &Comparison, solve_ms: f64) -> String {
         r.item_drain_s
     );
     out += &format!(
-        "rates: sighting {:.4}/s roaming ({:.4}/s over the first minute out), trip success {:.3}, mean trip {:.1} s, \
+        "rates: sighting {:.4}/s roaming ({:.4}/s over the first minute out, {:.4}/s on the second leg), trip success {:.3}, mean trip {:.1} s, \
          exit {:.1} s, delivery {:.1} s, homing {:.1} s (sliding at the rim {:.2} s; {:.0} % of deliveries home by the gap they left through; {:.1} % of arrivals trapped there for {:.1} s), \
          {} fixed-point iterations\n",
         r.find_rate_uniform,
         r.find_rate,
+        r.find_rate_second_leg,
         r.trip_success,
         r.mean_trip_s,
         r.exit_rim_s,

@@ -4,17 +4,21 @@
 //! A searcher sweeps a band of width 2 r_c at speed v, so it sights items
 //! at rate `2 r_c v rho` where rho is the item density where it is. A trip
 //! starts with a straight leg outwards, from the nest to a wall, along a
-//! uniform heading; after the first wall the searcher's position is taken
-//! uniform over where robot centres can be, so it meets the mean density
-//! `n_food / A` (A: the robot-centre square) whatever the items' layout.
+//! uniform heading, and a second leg from that wall to the next, on a
+//! heading uniform over the half-plane away from it (`SecondLeg`); after
+//! that the searcher's position is taken uniform over where robot centres
+//! can be, so it meets the mean density `n_food / A` (A: the robot-centre
+//! square) whatever the items' layout.
 //!
 //! Items are not uniform once foraging runs: every outward leg crosses the
 //! ground next to the nest, and a taken item reappears anywhere. In steady
 //! state an item at distance d from the centre is taken at rate
-//! `h(d) = D 2 r_c / (2 pi d) + b`: the outward legs (D trips per second)
-//! plus the roaming searchers' sweep `b = N_roam 2 r_c v / A`. The item
-//! density is then proportional to 1 / h (docs/model.md §13), depleted near
-//! the nest, which is exactly where the outward leg begins.
+//! `h(d) = D S(d) 2 r_c / (2 pi d) + b`: the outward legs (D trips per
+//! second) still unsighted at d (S, a leg that sights turns home) plus the
+//! roaming searchers' sweep `b = N_roam 2 r_c v / A`. The item density is
+//! then proportional to 1 / h (docs/model.md §13), depleted near the nest,
+//! which is exactly where the outward leg begins, averaged over a mission
+//! that starts from uniform items (`lag`).
 
 use crate::geometry::{arrival_depth, TravelLaws};
 use kernel::Config;
@@ -45,10 +49,23 @@ pub struct Traffic {
     pub roaming: f64,
 }
 
+/// Radial step (m) of the outward legs' survival table.
+const SURVIVAL_STEP: f64 = 0.01;
+/// Fixed-point iterations of the layout with its legs' survival, and the
+/// change in survival at which they stop.
+const LAYOUT_ITERATIONS: usize = 200;
+const LAYOUT_TOLERANCE: f64 = 1e-6;
+
 /// Item density (per m^2) at distance `d` from the nest centre.
 pub struct Layout {
     scale: f64,
     radial: f64,
+    /// The share of outward legs still going, unsighted, at distance
+    /// `k SURVIVAL_STEP` (from the seeing radius on; 1 inside it).
+    survival: Vec<f64>,
+    /// The mission's length (s): items start uniform, and where they are
+    /// taken slowly they have not reached their steady density by its end.
+    mission: f64,
     background: f64,
     /// Departures per second (each takes the nearest item in view, if any,
     /// `InView`), and the circle of the spots they leave from, with the
@@ -78,9 +95,25 @@ impl Layout {
         let area = distances.len() as f64 * cell * cell;
         let radial = traffic.departures.max(0.0) * width / std::f64::consts::TAU;
         let background = traffic.roaming.max(0.0) * width * cfg.robot_speed / laws.robot_area;
+        let far = distances.iter().cloned().fold(keep_out, f64::max) + cell;
+        // The cells binned into rings of the survival table's step: (mean
+        // distance, area), which is all the normalisation needs.
+        let mut rings = vec![(0.0, 0.0); (far / SURVIVAL_STEP).ceil() as usize + 1];
+        for &d in &distances {
+            let ring = &mut rings[(d / SURVIVAL_STEP) as usize];
+            ring.0 += d * cell * cell;
+            ring.1 += cell * cell;
+        }
+        let rings: Vec<(f64, f64)> = rings
+            .into_iter()
+            .filter(|r| r.1 > 0.0)
+            .map(|(sum, area)| (sum / area, area))
+            .collect();
         let mut layout = Layout {
             scale: 0.0,
             radial,
+            survival: vec![1.0; (far / SURVIVAL_STEP).ceil() as usize + 2],
+            mission: cfg.duration(),
             background,
             departures: traffic.departures.max(0.0),
             spot: cfg.nest_radius - arrival_depth(cfg),
@@ -89,13 +122,66 @@ impl Layout {
             uniform: cfg.n_food as f64 / area,
         };
         if radial > 0.0 || background > 0.0 || layout.departures > 0.0 {
-            let inverse: f64 = distances
-                .iter()
-                .map(|&d| cell * cell / layout.hazard(d))
-                .sum();
-            layout.scale = cfg.n_food as f64 / inverse;
+            // The legs' survival depends on the layout and the layout on
+            // it: iterated to its fixed point, damped (docs/model.md §13,
+            // "Searching").
+            let sweep = 2.0 * cfg.camera_range;
+            for _ in 0..LAYOUT_ITERATIONS {
+                layout.normalise(&rings, cfg.n_food as f64);
+                let next = layout.leg_survival(laws.seeing_radius, sweep);
+                let mut change = 0.0f64;
+                for (s, n) in layout.survival.iter_mut().zip(&next) {
+                    let mixed = 0.5 * (*s + n);
+                    change = change.max((mixed - *s).abs());
+                    *s = mixed;
+                }
+                if change < LAYOUT_TOLERANCE {
+                    break;
+                }
+            }
+            layout.normalise(&rings, cfg.n_food as f64);
         }
         layout
+    }
+
+    /// Sets `scale` so that the item region (`rings` of (distance, area))
+    /// holds `n_food` items on the mission's average (`density`).
+    fn normalise(&mut self, rings: &[(f64, f64)], n_food: f64) {
+        let (mut start, mut steady) = (0.0, 0.0);
+        for &(d, area) in rings {
+            let h = self.hazard(d);
+            let g = lag(h * self.mission);
+            start += area * self.uniform * g;
+            steady += area * (1.0 - g) / h;
+        }
+        self.scale = ((n_food - start) / steady).max(0.0);
+    }
+
+    /// The share of outward legs that reach each step of the table
+    /// unsighted: a leg from the seeing radius sights at rate
+    /// `sweep x density` per metre (the hazard `SearchHazard` integrates
+    /// along it), so it is still going at d with chance
+    /// exp(-sweep int_seeing^d density).
+    fn leg_survival(&self, seeing: f64, sweep: f64) -> Vec<f64> {
+        let mut integral = 0.0;
+        (0..self.survival.len())
+            .map(|k| {
+                let d = k as f64 * SURVIVAL_STEP;
+                if d > seeing {
+                    let mid = (d - 0.5 * SURVIVAL_STEP).max(seeing);
+                    integral += self.density(mid) * (d - (d - SURVIVAL_STEP).max(seeing));
+                }
+                (-sweep * integral).exp()
+            })
+            .collect()
+    }
+
+    /// The legs' survival at distance `d` (linear between steps).
+    fn survival_at(&self, d: f64) -> f64 {
+        let x = (d / SURVIVAL_STEP).max(0.0);
+        let k = (x as usize).min(self.survival.len() - 2);
+        let f = (x - k as f64).min(1.0);
+        self.survival[k] * (1.0 - f) + self.survival[k + 1] * f
     }
 
     /// Rate at which an item at distance `d` is taken (1/s): by the outward
@@ -109,7 +195,7 @@ impl Layout {
         let cos = (d * d + self.spot * self.spot - self.camera * self.camera)
             / (2.0 * d * self.spot).max(1e-12);
         let seen_from = cos.clamp(-1.0, 1.0).acos() / std::f64::consts::PI;
-        self.radial / d + self.background + self.departures * seen_from
+        self.radial * self.survival_at(d) / d + self.background + self.departures * seen_from
     }
 
     pub fn density(&self, d: f64) -> f64 {
@@ -118,8 +204,132 @@ impl Layout {
         } else if self.scale == 0.0 {
             self.uniform
         } else {
-            self.scale / self.hazard(d)
+            // Taken at rate h and replaced uniformly: from the uniform
+            // start the density relaxes to its steady scale / h at rate h,
+            // so over a mission of length T its mean is
+            // scale / h + (uniform - scale / h) g(h T).
+            let h = self.hazard(d);
+            let g = lag(h * self.mission);
+            self.uniform * g + self.scale * (1.0 - g) / h
         }
+    }
+}
+
+/// The mean over [0, T] of exp(-h t), as a function of x = h T:
+/// (1 - e^-x) / x (1 at x = 0).
+fn lag(x: f64) -> f64 {
+    if x < 1e-9 {
+        1.0
+    } else {
+        -(-x).exp_m1() / x
+    }
+}
+
+/// Second legs per outward heading (midpoints of the half-plane).
+const SECOND_LEGS: usize = 12;
+
+/// A searcher's second leg (docs/model.md §13, "Searching"): from where
+/// its outward leg met the wall of the robot-centre square, on a heading
+/// uniform over the half-plane away from that wall (the contact robot
+/// takes a uniform allowed heading; the foot-bot a uniform free one, and
+/// one pointing back at the wall meets it again at once), to the next
+/// wall. Positions are from the nest centre.
+#[derive(Clone, Copy, Debug)]
+struct SecondLeg {
+    start: [f64; 2],
+    dir: [f64; 2],
+    length: f64,
+    /// The sine of the angle between this leg and the outward leg
+    /// reversed, when the two run back along each other (else 1: no
+    /// overlap), and twice the camera range: the first leg's band.
+    overlap_sin: f64,
+    band: f64,
+}
+
+impl SecondLeg {
+    /// The second legs after an outward leg on heading `a`.
+    fn fan(cfg: &Config, a: f64) -> Vec<SecondLeg> {
+        let half = 0.5 * cfg.arena_side - cfg.robot_radius;
+        let (c, s) = (a.cos(), a.sin());
+        let reach = half / c.abs().max(s.abs());
+        let start = [reach * c, reach * s];
+        let normal = if c.abs() >= s.abs() {
+            [-c.signum(), 0.0]
+        } else {
+            [0.0, -s.signum()]
+        };
+        let base = normal[1].atan2(normal[0]);
+        (0..SECOND_LEGS)
+            .map(|j| {
+                let phi = ((j as f64 + 0.5) / SECOND_LEGS as f64 - 0.5) * std::f64::consts::PI;
+                let (dx, dy) = ((base + phi).cos(), (base + phi).sin());
+                let exit = |p: f64, u: f64| {
+                    if u > 1e-12 {
+                        (half - p) / u
+                    } else if u < -1e-12 {
+                        (-half - p) / u
+                    } else {
+                        f64::INFINITY
+                    }
+                };
+                let length = exit(start[0], dx).min(exit(start[1], dy)).max(0.0);
+                // Running back along the outward leg (towards -(c, s)).
+                let back = -(dx * c + dy * s) > 0.0;
+                let overlap_sin = if back { (dx * s - dy * c).abs() } else { 1.0 };
+                SecondLeg {
+                    start,
+                    dir: [dx, dy],
+                    length,
+                    overlap_sin,
+                    band: 2.0 * cfg.camera_range,
+                }
+            })
+            .collect()
+    }
+
+    /// The sighting rate `along` metres into the leg (None past its end):
+    /// the sweep of the items there, of which the share within its own
+    /// outward band is already seen (none was sighted).
+    fn rate(&self, along: f64, sweep: f64, table: &DensityTable) -> Option<f64> {
+        if along > self.length {
+            return None;
+        }
+        let along = along.max(0.0);
+        let p = [
+            self.start[0] + along * self.dir[0],
+            self.start[1] + along * self.dir[1],
+        ];
+        let fresh = (along * self.overlap_sin / self.band).min(1.0);
+        Some(sweep * table.at(p[0].hypot(p[1])) * fresh)
+    }
+}
+
+/// The layout's density tabulated by distance (linear between steps):
+/// the second legs read it at points off the radial legs.
+struct DensityTable {
+    step: f64,
+    values: Vec<f64>,
+}
+
+impl DensityTable {
+    const STEP: f64 = 0.005;
+
+    fn new(layout: &Layout, max: f64) -> Self {
+        let n = (max / Self::STEP).ceil() as usize + 2;
+        let values = (0..n)
+            .map(|i| layout.density(i as f64 * Self::STEP))
+            .collect();
+        Self {
+            step: Self::STEP,
+            values,
+        }
+    }
+
+    fn at(&self, d: f64) -> f64 {
+        let x = (d / self.step).max(0.0);
+        let k = (x as usize).min(self.values.len() - 2);
+        let f = (x - k as f64).min(1.0);
+        self.values[k] * (1.0 - f) + self.values[k + 1] * f
     }
 }
 
@@ -211,6 +421,9 @@ pub struct SearchHazard {
     /// Expected time a searcher spends on its outward leg (s): until the
     /// wall or a sighting, whichever comes first.
     pub outward_s: f64,
+    /// The mean sighting rate of searchers on their second leg (1/s),
+    /// weighted by the searchers still unsighted there: for the record.
+    pub second_leg_rate: f64,
 }
 
 impl SearchHazard {
@@ -220,58 +433,81 @@ impl SearchHazard {
 
     /// The hazard with the items laid out as `layout` (built once by a
     /// caller that needs it for `InView` too: it is a grid quadrature).
+    ///
+    /// A searcher goes out on its leg (heading `a`, uniform), and at the
+    /// wall turns onto a second leg (`SecondLeg`): a heading uniform over
+    /// the half-plane away from that wall, straight to the next wall, where
+    /// the roaming rate takes over. On the second leg it sees the layout's
+    /// density where it is, less the band its own first leg swept.
     pub fn with_layout(cfg: &Config, laws: &TravelLaws, layout: &Layout) -> Self {
         let dt = cfg.control_period;
         let v = cfg.robot_speed;
         let sweep = 2.0 * cfg.camera_range * v;
         let roam = uniform_rate(cfg, laws);
-        let legs: Vec<f64> = (0..HEADINGS)
-            .map(|k| {
-                leg(
-                    cfg,
-                    laws,
-                    (k as f64 + 0.5) * std::f64::consts::TAU / HEADINGS as f64,
-                )
-            })
+        // The square about the centred nest looks the same from headings a
+        // quarter turn apart, so one quadrant of the headings is their mixture.
+        let quadrant = HEADINGS / 4;
+        let headings: Vec<f64> = (0..quadrant)
+            .map(|k| (k as f64 + 0.5) * std::f64::consts::TAU / HEADINGS as f64)
             .collect();
+        let legs: Vec<f64> = headings.iter().map(|&a| leg(cfg, laws, a)).collect();
+        let seconds: Vec<Vec<SecondLeg>> =
+            headings.iter().map(|&a| SecondLeg::fan(cfg, a)).collect();
         let longest = legs.iter().cloned().fold(0.0, f64::max);
-        let ticks = (longest / v / dt).ceil() as usize + 1;
-        // Survival per heading, then of the mixture over headings.
-        let mut hazard_sum = vec![0.0f64; HEADINGS];
+        let longest_second = seconds
+            .iter()
+            .flatten()
+            .map(|s| s.length)
+            .fold(0.0, f64::max);
+        let ticks = (((longest + longest_second) / v / dt).ceil() as usize + 1)
+            .min(cfg.t2_steps as usize + 1)
+            .max((longest / v / dt).ceil() as usize + 1);
+        let table = DensityTable::new(layout, longest.max(1.0) * 2.0 + 1.0);
+        // Survival per (heading, second leg), then of the mixture.
+        let fan = SECOND_LEGS as f64;
+        let mut hazard_sum = vec![vec![0.0f64; SECOND_LEGS]; quadrant];
         let mut survival = Vec::with_capacity(ticks + 1);
         survival.push(1.0);
         let mut outward_s = 0.0;
         let mut on_leg = Vec::with_capacity(ticks);
+        // Second legs: unsighted searchers x rate, and unsighted searchers.
+        let mut second = (0.0, 0.0);
         for tau in 1..=ticks {
             let r = laws.seeing_radius + v * (tau as f64 - 0.5) * dt;
+            let on_first = sweep * layout.density(r);
+            let out = v * tau as f64 * dt;
             let mut leg_sightings = 0.0;
+            let mut still_out = 0.0;
             for (k, l) in legs.iter().enumerate() {
-                let rate = if v * tau as f64 * dt <= *l {
-                    sweep * layout.density(r)
-                } else {
-                    roam
-                };
-                if v * tau as f64 * dt <= *l {
-                    leg_sightings += (-hazard_sum[k]).exp() * -(-rate * dt).exp_m1();
+                for (j, h) in hazard_sum[k].iter_mut().enumerate() {
+                    let rate = if out <= *l {
+                        leg_sightings += (-*h).exp() * -(-on_first * dt).exp_m1();
+                        still_out += (-*h).exp();
+                        on_first
+                    } else {
+                        let along = v * (tau as f64 - 0.5) * dt - l;
+                        match seconds[k][j].rate(along, sweep, &table) {
+                            Some(rate) => {
+                                second.0 += (-*h).exp() * rate;
+                                second.1 += (-*h).exp();
+                                rate
+                            }
+                            None => roam,
+                        }
+                    };
+                    *h += rate * dt;
                 }
-                hazard_sum[k] += rate * dt;
             }
-            let s = hazard_sum.iter().map(|h| (-h).exp()).sum::<f64>() / HEADINGS as f64;
+            let n = quadrant as f64 * fan;
+            let s = hazard_sum.iter().flatten().map(|h| (-h).exp()).sum::<f64>() / n;
             let sightings = survival[tau - 1] - s;
             on_leg.push(if sightings > 0.0 {
-                (leg_sightings / HEADINGS as f64 / sightings).min(1.0)
+                (leg_sightings / n / sightings).min(1.0)
             } else {
                 0.0
             });
             survival.push(s);
-            outward_s += dt
-                * legs
-                    .iter()
-                    .zip(&hazard_sum)
-                    .filter(|(l, _)| v * tau as f64 * dt <= **l)
-                    .map(|(_, h)| (-h).exp())
-                    .sum::<f64>()
-                / HEADINGS as f64;
+            outward_s += dt * still_out / n;
         }
         let mut per_tick: Vec<f64> = survival
             .windows(2)
@@ -282,6 +518,11 @@ impl SearchHazard {
             per_tick,
             on_leg,
             outward_s,
+            second_leg_rate: if second.1 > 0.0 {
+                second.0 / second.1
+            } else {
+                roam
+            },
         }
     }
 
@@ -392,9 +633,12 @@ mod tests {
     #[test]
     fn the_leg_share_is_that_of_searchers_drawn_one_by_one() {
         // A Monte Carlo of the searcher the hazard describes: a uniform
-        // heading, the local rate along its straight leg, the roaming rate
-        // past its end; the share of the sightings within 30 s that fall
-        // on the leg. 40,000 searchers: the share's sd is below 0.003.
+        // heading, the local rate along its straight leg; at the wall a
+        // heading uniform over the half-plane away from it, the local rate
+        // along that second leg less its outward band, walked step by step
+        // until it leaves the square; the roaming rate past it. The share
+        // of the sightings within 30 s that fall on the first leg, and the
+        // chance of none. 40,000 searchers: sds below 0.003.
         use rand::{Rng, SeedableRng};
         let (cfg, laws) = setup();
         let traffic = Traffic {
@@ -408,15 +652,45 @@ mod tests {
         let max = 300;
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
         let (mut on_leg, mut sighted) = (0u32, 0u32);
+        let half = 2.0 - cfg.robot_radius;
+        let band = 2.0 * cfg.camera_range;
         for _ in 0..40_000 {
             let a = rng.random::<f64>() * std::f64::consts::TAU;
             let l = leg(&cfg, &laws, a);
+            let u1 = [a.cos(), a.sin()];
+            // Where the leg met the wall: the coordinate at +-half.
+            let w = [
+                (l + laws.seeing_radius) * u1[0],
+                (l + laws.seeing_radius) * u1[1],
+            ];
+            let inward = if w[0].abs() >= w[1].abs() {
+                [-w[0].signum(), 0.0]
+            } else {
+                [0.0, -w[1].signum()]
+            };
+            let phi = (rng.random::<f64>() - 0.5) * std::f64::consts::PI;
+            let b = inward[1].atan2(inward[0]) + phi;
+            let u2 = [b.cos(), b.sin()];
+            let mut second_over = false;
             for tau in 1..=max {
                 let along = v * tau as f64 * dt <= l;
                 let rate = if along {
                     sweep * layout.density(laws.seeing_radius + v * (tau as f64 - 0.5) * dt)
-                } else {
+                } else if second_over {
                     roam
+                } else {
+                    let s2 = (v * (tau as f64 - 0.5) * dt - l).max(0.0);
+                    let p = [w[0] + s2 * u2[0], w[1] + s2 * u2[1]];
+                    if p[0].abs() > half || p[1].abs() > half {
+                        second_over = true;
+                        roam
+                    } else {
+                        // Distance from the outward leg's line, if behind the wall point.
+                        let back = (w[0] - p[0]) * u1[0] + (w[1] - p[1]) * u1[1] > 0.0;
+                        let off = ((p[0] - w[0]) * u1[1] - (p[1] - w[1]) * u1[0]).abs();
+                        let fresh = if back { (off / band).min(1.0) } else { 1.0 };
+                        sweep * layout.density(p[0].hypot(p[1])) * fresh
+                    }
                 };
                 if rng.random::<f64>() < -(-rate * dt).exp_m1() {
                     sighted += 1;
@@ -427,6 +701,12 @@ mod tests {
         }
         let share = f64::from(on_leg) / f64::from(sighted);
         let expected = hazard.leg_share(max);
+        let none = 1.0 - f64::from(sighted) / 40_000.0;
+        let survival = hazard.survival(max)[max];
+        assert!(
+            (none - survival).abs() < 0.012,
+            "unsighted {none} against {survival}"
+        );
         assert!(share > 0.05 && share < 0.95, "share {share}");
         assert!(
             (share - expected).abs() < 0.012,
@@ -470,6 +750,41 @@ mod tests {
             }
             assert!((total - 25.0).abs() < 0.05, "{traffic:?}: {total}");
         }
+    }
+
+    #[test]
+    fn the_legs_survival_is_that_of_the_layout_it_shapes() {
+        // At the fixed point the survival table is the survival of a leg
+        // through the final density (to the iteration's tolerance), falls
+        // with distance, and a leg that sights turns home, so the far
+        // items are taken more slowly than by legs that never stop.
+        let (cfg, laws) = setup();
+        let traffic = Traffic {
+            departures: 0.2,
+            roaming: 0.5,
+        };
+        let layout = Layout::new(&cfg, &laws, traffic);
+        let sweep = 2.0 * cfg.camera_range;
+        let again = layout.leg_survival(laws.seeing_radius, sweep);
+        for (a, b) in layout.survival.iter().zip(&again) {
+            assert!((a - b).abs() < 1e-4, "{a} against {b}");
+        }
+        assert!(layout.survival_at(1.0) > layout.survival_at(2.0));
+        assert!(layout.survival_at(2.0) < 1.0);
+        assert!(layout.hazard(2.0) < layout.radial / 2.0 + layout.background + 1e-12);
+    }
+
+    #[test]
+    fn the_mission_average_relaxes_from_the_uniform_start() {
+        // g(x) = (1 - e^-x)/x: 1 at 0, e.g. 0.632 at 1, 1/x far out.
+        assert_eq!(lag(0.0), 1.0);
+        assert!((lag(1.0) - (1.0 - (-1.0f64).exp())).abs() < 1e-15);
+        assert!((lag(1e4) - 1e-4).abs() < 1e-12);
+        // An item barely taken keeps the uniform start's density; one taken
+        // fast sits at its steady scale / h.
+        let (cfg, laws) = setup();
+        let layout = Layout::new(&cfg, &laws, Traffic::default());
+        assert_eq!(layout.density(1.5), layout.uniform);
     }
 
     #[test]

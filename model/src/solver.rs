@@ -78,6 +78,8 @@ pub struct Rates {
     /// near the nest).
     pub find_rate_uniform: f64,
     pub find_rate: f64,
+    /// Mean sighting rate on the second leg, after the first wall (1/s).
+    pub find_rate_second_leg: f64,
     /// Mean side-stepping of an arrival that slides past the crowd on the
     /// rim (s), self-consistent.
     pub arrival_delay_s: f64,
@@ -349,6 +351,7 @@ fn integrate(
         rates: Rates {
             find_rate_uniform: harvest::uniform_rate(cfg, laws),
             find_rate: legs.search.mean_rate(60.0, dt),
+            find_rate_second_leg: legs.search.second_leg_rate,
             arrival_delay_s: enc.per_arrival(fb.standing, fb.trapped) * cfg.side_step_time,
             own_gap_share: own_gap / loaded.max(1e-12),
             trapped_share: enc.trapped_share(fb.standing, fb.trapped)
@@ -604,14 +607,17 @@ fn integrate(
 
 /// Seconds per item consumed while the swarm waits for F to fall to F_d:
 /// the swarm's cost plus that of the robots still out, averaged over the
-/// outputs where F >= F_d (all robots waiting if there are none).
+/// outputs where F is within one item of F_d or above (all robots waiting
+/// if there are none). Within an item, not above F_d: a curve that settles
+/// just below F_d is in its drain phase all the same, and the drain must
+/// not jump as the curve crosses F_d by a hair.
 fn item_drain_s(cfg: &Config, sol: &Solution) -> f64 {
     let n_total = cfg.n_robots as f64;
     let draining: Vec<f64> = sol
         .food
         .iter()
         .zip(&sol.occupancy[State::Wait.index()])
-        .filter(|(f, _)| **f >= cfg.desired_food)
+        .filter(|(f, _)| **f >= cfg.desired_food - 1.0)
         .map(|(_, w)| n_total - w)
         .collect();
     let out = if draining.is_empty() {

@@ -489,6 +489,7 @@ mod tests {
                 per_tick: vec![0.01],
                 on_leg: vec![0.5; 100],
                 outward_s: 0.0,
+                second_leg_rate: 0.01,
             },
             in_view: InView::default(),
             own_gap: vec![0.5; 100],
