@@ -559,6 +559,7 @@ pub fn command(args: &LegsArgs) -> Result<(), CliError> {
     let laws = model::geometry::TravelLaws::new(&cfg);
     let items = model::harvest::Layout::new(&cfg, &laws, solution.feedback.traffic);
     print!("{}", report(&cfg, args, &total, &solution.rates));
+    print!("{}", avoidance_report(&cfg, &laws, &total, &solution));
     print!("{}", layout_report(&cfg, &total, &items));
     Ok(())
 }
@@ -688,6 +689,68 @@ fn report(cfg: &Config, args: &LegsArgs, t: &Tally, rates: &model::solver::Rates
     out
 }
 
+/// Avoidances per trip: the kernel's by zone beside the model's by source
+/// (`encounter`), at the model's steady state (`steady::Steady`): what
+/// m_v is made of.
+fn avoidance_report(
+    cfg: &Config,
+    laws: &model::geometry::TravelLaws,
+    t: &Tally,
+    sol: &model::Solution,
+) -> String {
+    let trips = (t.trips_ok + t.trips_failed).max(1) as f64;
+    let zone = |z: usize| (0..6).map(|s| t.avoid[s][z]).sum::<u64>() as f64 / trips;
+    let (nest, band, outside) = (zone(0), zone(1), zone(2));
+    let sources = model_avoidances(cfg, laws, sol);
+    let mut out = format!(
+        "avoidances per trip: kernel {:.2} (nest {nest:.2}, rim band {band:.2}, outside {outside:.2}); model at its steady state {:.2} (",
+        nest + band + outside,
+        sources.iter().map(|s| s.1).sum::<f64>()
+    );
+    for (name, x) in sources {
+        out += &format!("{name} {x:.2}, ");
+    }
+    out.truncate(out.len() - 2);
+    out += ")\n";
+    out
+}
+
+/// The model's avoidances per trip at its steady state, by source: the
+/// terms of `Steady::avoidances` over the departures per second.
+fn model_avoidances(
+    cfg: &Config,
+    laws: &model::geometry::TravelLaws,
+    sol: &model::Solution,
+) -> [(&'static str, f64); 6] {
+    let enc = model::encounter::Encounters::new(cfg, laws);
+    let st = &sol.steady;
+    let d = st.departures.max(1e-12);
+    let pairs = |m: f64| m * m * (1.0 - 1.0 / cfg.n_robots as f64);
+    let roaming = (st.mobile - st.exiting).max(0.0);
+    [
+        (
+            "departures from the rim",
+            enc.per_rim_departure(st.standing),
+        ),
+        (
+            "arrivals at the rim",
+            (enc.per_arrival(st.standing, st.trapped) * st.rim_arrivals
+                + enc.per_own_gap_arrival(st.standing, st.trapped) * st.own_gap_arrivals)
+                / d,
+        ),
+        (
+            "trapped at the rim",
+            enc.trapped_rate(st.standing) * st.trapped / d,
+        ),
+        ("crossing the nest", enc.nest_pair * pairs(st.exiting) / d),
+        (
+            "searchers meeting the crowd",
+            enc.search_standing * (st.searching - st.exiting).max(0.0) * st.standing / d,
+        ),
+        ("roaming pairs", enc.mobile_pair * pairs(roaming) / d),
+    ]
+}
+
 /// The items' time-averaged density by distance from the nest centre,
 /// the kernel's beside the model's layout (`harvest::Layout`) at the
 /// traffic its solution predicts.
@@ -740,6 +803,31 @@ mod tests {
         // A miss.
         let far = [c[0] - 1.0, c[1] + 0.8];
         assert_eq!(s.time_within(far, [0.1, 0.0], 30.0, 0.75), 0.0);
+    }
+
+    #[test]
+    fn the_models_avoidance_sources_add_up_to_its_steady_rate() {
+        // The breakdown must hold every term of Steady::avoidances: a term
+        // added there and not here fails this.
+        let crowded = Config {
+            n_robots: 25,
+            nest_radius: 0.9,
+            ..Config::default()
+        };
+        for cfg in [Config::default(), crowded] {
+            let laws = model::geometry::TravelLaws::new(&cfg);
+            let sol = model::solve(&cfg, kernel::PolicyKind::Rtsm, model::Options::default());
+            let enc = model::encounter::Encounters::new(&cfg, &laws);
+            let total: f64 = model_avoidances(&cfg, &laws, &sol)
+                .iter()
+                .map(|s| s.1)
+                .sum();
+            let rate = sol.steady.avoidances(&enc) / sol.steady.departures;
+            assert!(
+                (total - rate).abs() <= 1e-9 * rate,
+                "{total} against {rate}"
+            );
+        }
     }
 
     #[test]
