@@ -200,6 +200,9 @@ pub struct FidelityArgs {
     /// Write every cell's comparison as JSON here (`-` for stdout).
     #[arg(long)]
     pub json: Option<PathBuf>,
+    /// No progress display (shown on stderr only when it is a terminal).
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 #[derive(clap::Args)]

@@ -323,7 +323,12 @@ pub fn compare(cell: &Cell, kernel: &[Values]) -> CellReport {
 /// Runs `runs` kernel missions (seeds 1, 2, ...) of each cell, on the
 /// config whose arena side matches the cell's, with the cell's camera
 /// range, in parallel; reports in cell order.
-pub fn run_cells(cells: &[Cell], configs: &[Config], runs: u64) -> Result<Vec<CellReport>, String> {
+pub fn run_cells(
+    cells: &[Cell],
+    configs: &[Config],
+    runs: u64,
+    progress: &indicatif::ProgressBar,
+) -> Result<Vec<CellReport>, String> {
     let mut reports = Vec::with_capacity(cells.len());
     for cell in cells {
         let base = configs
@@ -342,9 +347,17 @@ pub fn run_cells(cells: &[Cell], configs: &[Config], runs: u64) -> Result<Vec<Ce
         let values = (1..=runs)
             .into_par_iter()
             .map(|seed| {
-                kernel::run_policy(&cfg, cell.policy, seed, &mut NoTrace, RunOptions::default())
-                    .map(|res| kernel_values(&res))
-                    .map_err(|e| format!("{} seed {seed}: {e}", cell.label()))
+                let res = kernel::run_policy(
+                    &cfg,
+                    cell.policy,
+                    seed,
+                    &mut NoTrace,
+                    RunOptions::default(),
+                )
+                .map(|res| kernel_values(&res))
+                .map_err(|e| format!("{} seed {seed}: {e}", cell.label()));
+                progress.inc(1);
+                res
             })
             .collect::<Result<Vec<Values>, String>>()?;
         reports.push(compare(cell, &values));
@@ -409,7 +422,9 @@ pub fn command(args: &FidelityArgs) -> Result<(), CliError> {
             "--policy/--camera: no reference cell matches".into(),
         ));
     }
-    let reports = run_cells(&cells, &configs, args.runs).map_err(CliError::Failed)?;
+    let pb = crate::progress::runs(cells.len() as u64 * args.runs, args.quiet);
+    let reports = run_cells(&cells, &configs, args.runs, &pb).map_err(CliError::Failed)?;
+    pb.finish_and_clear();
     print!("{}", table(&reports));
     if let Some(path) = &args.json {
         let text = serde_json::to_string_pretty(&reports).expect("serialisable") + "\n";

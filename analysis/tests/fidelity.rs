@@ -29,7 +29,7 @@ fn fidelity(configs: &[&str], extra: &[&str], json: &std::path::Path) -> std::pr
     for c in configs {
         cmd.arg("--config").arg(fixture(c));
     }
-    cmd.args(["--runs", "100"])
+    cmd.args(["--runs", "100", "--quiet"])
         .args(extra)
         .arg("--json")
         .arg(json)
