@@ -95,7 +95,7 @@ struct Tally {
     /// [whether a loss happened][delivered].
     lost: u64,
     trips_by_loss: [[u64; 2]; 2],
-    /// Item-seconds by distance bin (`Layout`) over the whole mission
+    /// Item-seconds by distance bin (`Annuli`) over the whole mission
     /// (the model's layout is the mission's average), and the seconds
     /// counted.
     item_s: [f64; LAYOUT_BINS],
@@ -218,14 +218,13 @@ fn outside_of(a: f64, b: f64, inside: Option<(f64, f64)>) -> f64 {
 /// The annuli about the nest centre where items can lie (item centres in
 /// the robot-centre square, item discs outside the nest), in
 /// `LAYOUT_BINS` equal widths from the keep-out radius to the farthest
-/// corner: (inner radius, width, area in m^2) by grid quadrature.
-struct Layout {
+/// corner.
+struct Annuli {
     inner: f64,
     width: f64,
-    area: [f64; LAYOUT_BINS],
 }
 
-impl Layout {
+impl Annuli {
     fn new(cfg: &Config) -> Self {
         let c = cfg.nest_center();
         let (lo, hi) = (cfg.robot_radius, cfg.arena_side - cfg.robot_radius);
@@ -234,31 +233,34 @@ impl Layout {
             .hypot(lo - c[1])
             .max((hi - c[0]).hypot(hi - c[1]));
         let width = (far - inner) / LAYOUT_BINS as f64;
+        Self { inner, width }
+    }
+
+    fn bin(&self, d: f64) -> Option<usize> {
+        (d > self.inner).then(|| (((d - self.inner) / self.width) as usize).min(LAYOUT_BINS - 1))
+    }
+
+    /// A bin's mid radius.
+    fn mid(&self, k: usize) -> f64 {
+        self.inner + (k as f64 + 0.5) * self.width
+    }
+
+    /// Each annulus' area where items can lie (m^2), by grid quadrature.
+    fn areas(&self, cfg: &Config) -> [f64; LAYOUT_BINS] {
+        let c = cfg.nest_center();
+        let (lo, hi) = (cfg.robot_radius, cfg.arena_side - cfg.robot_radius);
         let cell = (hi - lo) / AREA_GRID as f64;
         let mut area = [0.0; LAYOUT_BINS];
         for i in 0..AREA_GRID {
             for j in 0..AREA_GRID {
                 let x = lo + (i as f64 + 0.5) * cell - c[0];
                 let y = lo + (j as f64 + 0.5) * cell - c[1];
-                if let Some(k) = Self::bin_of(inner, width, x.hypot(y)) {
+                if let Some(k) = self.bin(x.hypot(y)) {
                     area[k] += cell * cell;
                 }
             }
         }
-        Self { inner, width, area }
-    }
-
-    fn bin_of(inner: f64, width: f64, d: f64) -> Option<usize> {
-        (d > inner).then(|| (((d - inner) / width) as usize).min(LAYOUT_BINS - 1))
-    }
-
-    fn bin(&self, d: f64) -> Option<usize> {
-        Self::bin_of(self.inner, self.width, d)
-    }
-
-    /// A bin's mid radius.
-    fn mid(&self, k: usize) -> f64 {
-        self.inner + (k as f64 + 0.5) * self.width
+        area
     }
 }
 
@@ -275,7 +277,7 @@ struct LegSink {
     /// annuli, and the run's end.
     side: f64,
     camera: f64,
-    layout: Layout,
+    annuli: Annuli,
     end: f64,
     tally: Tally,
     trips: Vec<Trip>,
@@ -291,7 +293,7 @@ impl LegSink {
             radii: [cfg.nest_radius, cfg.nest_radius + RIM_BAND],
             side: cfg.arena_side,
             camera: cfg.camera_range,
-            layout: Layout::new(cfg),
+            annuli: Annuli::new(cfg),
             end: cfg.duration(),
             tally: Tally::default(),
             trips: vec![Trip::default(); cfg.n_robots],
@@ -358,12 +360,9 @@ impl LegSink {
     /// A search segment's time by phase (`PHASES`), and the first wall.
     fn follow_search(&mut self, s: &kernel::trace::Segment) {
         let dur = s.t1 - s.t0;
-        let (band, side, camera) = (self.radii[1], self.side, self.camera);
-        let beyond = |a: f64, b: f64| {
-            let inner = within(self.centre, s.p0, s.v, band)
-                .map_or(0.0, |(t1, t2)| (t2.min(b) - t1.max(a)).max(0.0));
-            (b - a - inner).max(0.0)
-        };
+        let (side, camera) = (self.side, self.camera);
+        let in_band = within(self.centre, s.p0, s.v, self.radii[1]);
+        let beyond = |a: f64, b: f64| outside_of(a, b, in_band);
         let trip = &mut self.trips[s.robot];
         let met_at = if trip.met_wall {
             0.0
@@ -509,7 +508,7 @@ impl TraceSink for LegSink {
                 let from = f.t_spawn;
                 let to = f.t_taken.unwrap_or(self.end).min(self.end);
                 let d = (f.p[0] - self.centre[0]).hypot(f.p[1] - self.centre[1]);
-                if let (Some(k), true) = (self.layout.bin(d), to > from) {
+                if let (Some(k), true) = (self.annuli.bin(d), to > from) {
                     self.tally.item_s[k] += to - from;
                 }
             }
@@ -755,19 +754,20 @@ fn model_avoidances(
 /// the kernel's beside the model's layout (`harvest::Layout`) at the
 /// traffic its solution predicts.
 fn layout_report(cfg: &Config, t: &Tally, items: &model::harvest::Layout) -> String {
-    let layout = Layout::new(cfg);
-    let total: f64 = layout.area.iter().sum();
+    let annuli = Annuli::new(cfg);
+    let area = annuli.areas(cfg);
+    let total: f64 = area.iter().sum();
     let mut out = format!(
         "items by distance from the nest centre over the mission, per m^2, kernel / model (uniform {:.3}):\n ",
         cfg.n_food as f64 / total
     );
-    for k in 0..LAYOUT_BINS {
-        let kernel = t.item_s[k] / t.layout_s.max(1e-9) / layout.area[k].max(1e-12);
+    for (k, (items_s, a)) in t.item_s.iter().zip(&area).enumerate() {
+        let kernel = items_s / t.layout_s.max(1e-9) / a.max(1e-12);
         out += &format!(
             " {:.2} m {:.3} / {:.3};",
-            layout.mid(k),
+            annuli.mid(k),
             kernel,
-            items.density(layout.mid(k))
+            items.density(annuli.mid(k))
         );
     }
     out.pop();
@@ -778,6 +778,20 @@ fn layout_report(cfg: &Config, t: &Tally, items: &model::harvest::Layout) -> Str
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Robot 0's straight segment from `p0` at velocity `v` in `state`.
+    fn seg(t0: f64, t1: f64, p0: [f64; 2], v: [f64; 2], state: State) -> Record {
+        Record::Segment(kernel::trace::Segment {
+            robot: 0,
+            t0,
+            t1,
+            p0,
+            v,
+            state,
+            heading: None,
+            omega: None,
+        })
+    }
 
     fn sink() -> LegSink {
         LegSink::new(&Config::default())
@@ -841,18 +855,6 @@ mod tests {
         // again and delivers.
         let cfg = Config::default();
         let mut sink = LegSink::new(&cfg);
-        let seg = |t0: f64, t1: f64, p0: [f64; 2], v: [f64; 2], state: State| {
-            Record::Segment(kernel::trace::Segment {
-                robot: 0,
-                t0,
-                t1,
-                p0,
-                v,
-                state,
-                heading: None,
-                omega: None,
-            })
-        };
         let still = [0.0, 0.0];
         sink.write(&seg(0.0, 10.0, [2.7, 2.0], still, State::Wait));
         sink.write(&seg(10.0, 22.0, [2.7, 2.0], [0.1, 0.0], State::Search));
@@ -901,18 +903,6 @@ mod tests {
         let c = sink.centre;
         let r = cfg.nest_radius;
         let band = r + RIM_BAND;
-        let seg = |t0: f64, t1: f64, p0: [f64; 2], v: [f64; 2], state: State| {
-            Record::Segment(kernel::trace::Segment {
-                robot: 0,
-                t0,
-                t1,
-                p0,
-                v,
-                state,
-                heading: None,
-                omega: None,
-            })
-        };
         let inside = [c[0] + r - 0.1, c[1]];
         sink.write(&seg(0.0, 10.0, inside, [0.0, 0.0], State::Wait));
         // Out along +x at 0.1 m/s: crosses the rim 1 s in.

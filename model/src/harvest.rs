@@ -178,10 +178,7 @@ impl Layout {
 
     /// The legs' survival at distance `d` (linear between steps).
     fn survival_at(&self, d: f64) -> f64 {
-        let x = (d / SURVIVAL_STEP).max(0.0);
-        let k = (x as usize).min(self.survival.len() - 2);
-        let f = (x - k as f64).min(1.0);
-        self.survival[k] * (1.0 - f) + self.survival[k + 1] * f
+        interpolate(&self.survival, SURVIVAL_STEP, d)
     }
 
     /// Rate at which an item at distance `d` is taken (1/s): by the outward
@@ -326,11 +323,18 @@ impl DensityTable {
     }
 
     fn at(&self, d: f64) -> f64 {
-        let x = (d / self.step).max(0.0);
-        let k = (x as usize).min(self.values.len() - 2);
-        let f = (x - k as f64).min(1.0);
-        self.values[k] * (1.0 - f) + self.values[k + 1] * f
+        interpolate(&self.values, self.step, d)
     }
+}
+
+/// `values` tabulated at `k step` (at least two of them), read at `d`:
+/// linear between steps, held at the last step's far value past the end,
+/// the first value before 0.
+fn interpolate(values: &[f64], step: f64, d: f64) -> f64 {
+    let x = (d / step).max(0.0);
+    let k = (x as usize).min(values.len() - 2);
+    let f = (x - k as f64).min(1.0);
+    values[k] * (1.0 - f) + values[k + 1] * f
 }
 
 /// Rings and directions of the quadrature around a starting searcher.
@@ -537,12 +541,6 @@ impl SearchHazard {
             .unwrap_or(0.0)
     }
 
-    /// The share of the sightings within `max` ticks out that happen on
-    /// the outward leg.
-    pub fn leg_share(&self, max: usize) -> f64 {
-        self.share(&self.on_leg, max)
-    }
-
     /// The share of the sightings within `max` ticks out that have the
     /// property whose chance in tick `tau` is `chance[tau - 1]` (0 past its
     /// end).
@@ -700,7 +698,7 @@ mod tests {
             }
         }
         let share = f64::from(on_leg) / f64::from(sighted);
-        let expected = hazard.leg_share(max);
+        let expected = hazard.share(&hazard.on_leg, max);
         let none = 1.0 - f64::from(sighted) / 40_000.0;
         let survival = hazard.survival(max)[max];
         assert!(
