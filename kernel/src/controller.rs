@@ -220,18 +220,23 @@ impl Sim<'_> {
     /// robot already turned less than `min_turn_interval` ago (boxed in).
     fn evade(&mut self, i: usize) {
         let t = self.now.t;
-        let mut near: Vec<usize> = self
-            .grid
-            .robots_near(self.grid.robot_cell(i))
-            .filter(|&j| j != i)
-            .collect();
+        let (mut near, mut normals) = (
+            std::mem::take(&mut self.evade_near),
+            std::mem::take(&mut self.evade_normals),
+        );
+        near.clear();
+        near.extend(
+            self.grid
+                .robots_near(self.grid.robot_cell(i))
+                .filter(|&j| j != i),
+        );
         // Id order, so the normals (and their rounding) do not depend on
         // how the grid lists its cells.
         near.sort_unstable();
-        let normals =
-            self.world
-                .contact_normals(i, t, self.reach + self.cfg.obstacle_awareness, &near);
+        let reach = self.reach + self.cfg.obstacle_awareness;
+        self.world.contact_normals(i, t, reach, &near, &mut normals);
         let ok = allowed(&normals, self.cfg.heading_margin);
+        (self.evade_near, self.evade_normals) = (near, normals);
         let state = self.world.robots[i].state;
         let boxed_in = self.boxed_in(i);
         let choice = if boxed_in {

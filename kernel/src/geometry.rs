@@ -146,6 +146,30 @@ impl Span {
     }
 }
 
+/// A cheap lower bound on when `p + v t` (t >= 0) first comes within
+/// `radius` of `c`, to gate the exact queries (`disc_contact`,
+/// `point_enters_disc`, `disc_span`) without a square root: `Some(0.0)`
+/// inside already, `None` when it never comes in (outside and not closing,
+/// or passing wide). Outside and closing, the entry is the smaller root t1
+/// of a t^2 + 2 b t + c = 0, and t1 = c / (a t2) >= c / (-2 b) since
+/// t2 <= -2 b / a. Both the miss and the bound are loosened by a relative
+/// 1e-9, far above the rounding of the exact queries: a candidate the gate
+/// drops is one they would have put later, or nowhere, so gating keeps
+/// runs bit for bit.
+#[inline]
+pub fn entry_lower_bound(p: Vec2, v: Vec2, c: Vec2, radius: f64) -> Option<f64> {
+    let d = p - c;
+    let cc = d.norm_squared() - radius * radius;
+    if cc <= 0.0 {
+        return Some(0.0);
+    }
+    let b = d.dot(&v);
+    if b >= 0.0 || b * b < v.norm_squared() * cc * (1.0 - 1e-9) {
+        return None;
+    }
+    Some(cc / (-2.0 * b) * (1.0 - 1e-9))
+}
+
 /// When `p + v t` lies in the disc of `radius` about `c`.
 #[inline]
 pub fn disc_span(p: Vec2, v: Vec2, c: Vec2, radius: f64) -> Option<Span> {
@@ -503,5 +527,48 @@ mod tests {
             }
         }
         assert!(met > 10_000, "only {met} lines met a capsule");
+    }
+
+    /// The entry gate never drops what the exact queries would find, and
+    /// never puts an entry later than they do: on random lines and on
+    /// lines grazing the disc to within 1e-12 (where rounding matters).
+    #[test]
+    fn the_entry_gate_bounds_the_exact_queries() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(20);
+        let (mut entered, mut grazing) = (0, 0);
+        for k in 0..200_000 {
+            let radius = rng.random_range(0.05..1.0);
+            let v = Vec2::new(rng.random_range(-0.3..0.3), rng.random_range(-0.3..0.3));
+            let c = Vec2::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+            let p = if k % 2 == 0 || v == Vec2::zeros() {
+                Vec2::new(rng.random_range(-3.0..3.0), rng.random_range(-3.0..3.0))
+            } else {
+                let dir = v.normalize();
+                let side = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
+                let off = Vec2::new(-dir.y, dir.x)
+                    * side
+                    * radius
+                    * (1.0 + rng.random_range(-1e-12..1e-12));
+                grazing += 1;
+                c + off - v * rng.random_range(0.1..100.0)
+            };
+            let gate = entry_lower_bound(p, v, c, radius);
+            let exact = [
+                point_enters_disc(p, v, c, radius),
+                disc_contact(p, v, c, Vec2::zeros(), radius),
+                disc_span(p, v, c, radius).and_then(|s| (s.end > 0.0).then_some(s.start.max(0.0))),
+            ];
+            for t in exact.into_iter().flatten() {
+                entered += 1;
+                let lower = gate
+                    .unwrap_or_else(|| panic!("gate dropped p {p:?} v {v:?} c {c:?} r {radius}"));
+                assert!(lower <= t, "bound {lower} above entry {t}");
+            }
+        }
+        assert!(
+            entered > 20_000 && grazing > 50_000,
+            "{entered} entries, {grazing} grazing"
+        );
     }
 }

@@ -25,7 +25,7 @@ use crate::config::SensingModel;
 use crate::event_queue::{Event, EventKey};
 use crate::geometry::{
     all_in_disc_span, angle_span, below_span, capsule_span, disc_contact, disc_span,
-    point_enters_disc, ray_box_span, ray_disc_half_width, ray_wall_half_width,
+    entry_lower_bound, point_enters_disc, ray_box_span, ray_disc_half_width, ray_wall_half_width,
     turning_all_in_disc_span, wall_contact, wall_distance, Span, Vec2, WALL_NORMALS,
 };
 use crate::grid::Member;
@@ -261,6 +261,13 @@ impl Earliest {
 fn pair_may_beat(ring: &Ring, best: &Earliest, now: f64, a: &Robot, b: &Member, t0: f64) -> bool {
     let q = b.pos(t0) - a.pos(t0);
     let gate = ring.reach() * (1.0 + 1e-9);
+    // Most pairs are told apart without the square root: never within
+    // reach, or not before `best`. (A pair outside reach and parting may
+    // still have a span, in the past: nothing of it can come, either.)
+    match entry_lower_bound(q, b.v - a.v, Vec2::zeros(), gate) {
+        Some(dt) if best.may_beat((t0 + dt).max(now)) => {}
+        _ => return false,
+    }
     match disc_span(q, b.v - a.v, Vec2::zeros(), gate) {
         None => false,
         Some(span) => best.may_beat((t0 + span.start).max(now)),
@@ -361,7 +368,15 @@ impl Sim<'_> {
                 for k in self.grid.food_near(cell) {
                     let f = &self.world.food[k];
                     let t0 = r.t_ref.max(f.t_spawn);
-                    if let Some(te) = enters(r.pos(t0), v, f.p, self.camera, t0) {
+                    // An item entered after both the earliest so far and
+                    // the best candidate can neither be seen first nor win.
+                    let limit = seen.map_or(best.bound(), |s| s.0.min(best.bound()));
+                    let p = r.pos(t0);
+                    match entry_lower_bound(p, v, f.p, self.camera) {
+                        Some(dt) if (t0 + dt).max(now) <= limit => {}
+                        _ => continue,
+                    }
+                    if let Some(te) = enters(p, v, f.p, self.camera, t0) {
                         let d2 = (f.p - r.pos(te)).norm_squared();
                         if seen.is_none_or(|s| (te, d2, k) < s) {
                             seen = Some((te, d2, k));
@@ -451,7 +466,12 @@ impl Sim<'_> {
                     continue;
                 }
                 let t0 = r.t_ref.max(m.t_ref);
-                if let Some(dt) = disc_contact(r.pos(t0), v, m.pos(t0), m.v, self.reach) {
+                let (p, q) = (r.pos(t0), m.pos(t0));
+                match entry_lower_bound(q - p, m.v - v, Vec2::zeros(), self.reach) {
+                    Some(dt) if best.may_beat((t0 + dt).max(now)) => {}
+                    _ => continue,
+                }
+                if let Some(dt) = disc_contact(p, v, q, m.v, self.reach) {
                     best.offer(
                         (t0 + dt).max(now),
                         Event::RobotContact {

@@ -171,6 +171,10 @@ pub(crate) struct Sim<'a> {
     pub touched: Vec<usize>,
     /// The stepped integrator's neighbour buffer (kept to reuse its storage).
     pub(crate) stepped_near: Vec<usize>,
+    /// An avoidance's neighbours and their normals (`evade`), kept to reuse
+    /// their storage: an avoidance allocates nothing.
+    pub(crate) evade_near: Vec<usize>,
+    pub(crate) evade_normals: Vec<crate::geometry::Vec2>,
     /// F's level or slope, or N_w, changed during this event: the box is
     /// checked and the F-level clock re-aimed.
     pub inputs_changed: bool,
@@ -317,6 +321,8 @@ impl<'a> Sim<'a> {
             },
             touched: Vec::with_capacity(n),
             stepped_near: Vec::new(),
+            evade_near: Vec::new(),
+            evade_normals: Vec::new(),
             inputs_changed: false,
             box_invalid: false,
             grid,

@@ -445,16 +445,29 @@ impl World {
     /// Outward normals of every obstacle robot `i` touches at `t`: robots
     /// among `candidates` (every robot that can be within `reach`, in the
     /// order the normals are wanted) within sensing `reach`, and walls
-    /// within the body radius.
-    pub fn contact_normals(&self, i: usize, t: f64, reach: f64, candidates: &[usize]) -> Vec<Vec2> {
+    /// within the body radius, into `normals` (cleared first).
+    pub fn contact_normals(
+        &self,
+        i: usize,
+        t: f64,
+        reach: f64,
+        candidates: &[usize],
+        normals: &mut Vec<Vec2>,
+    ) {
         let p = self.robots[i].pos(t);
-        let mut normals = Vec::new();
+        normals.clear();
         for &j in candidates {
             if j == i {
                 continue;
             }
             let other = &self.robots[j];
             let d = p - other.pos(t);
+            // Far neighbours (most of them) skip the square root; the
+            // margin leaves the exact test to decide every near case.
+            let gate = (reach + CONTACT_TOL) * (1.0 + 1e-9);
+            if d.norm_squared() > gate * gate {
+                continue;
+            }
             let dist = d.norm();
             if dist <= reach + CONTACT_TOL && dist > 0.0 {
                 normals.push(d / dist);
@@ -465,6 +478,5 @@ impl World {
                 normals.push(Vec2::from(*n));
             }
         }
-        normals
     }
 }
