@@ -878,11 +878,7 @@ impl Sim<'_> {
         self.world.food[slot] = fresh;
         let cell = self.grid.cell_of(fresh.p);
         self.grid.move_food(slot, cell);
-        let r = &mut self.world.robots[i];
-        r.carrying = Some(taken.id);
-        r.target = None;
-        self.set_state(i, State::Delivery);
-        self.seek_goal(i);
+        self.carry_home(i, taken.id);
         let mut losers = std::mem::take(&mut self.capturers[slot]);
         losers.retain(|&j| j as usize != i);
         losers.sort_unstable();
@@ -899,6 +895,15 @@ impl Sim<'_> {
                 self.touched.push(j);
             }
         }
+    }
+
+    /// Robot `i` has item `id`: Delivery, heading for the nest.
+    pub(crate) fn carry_home(&mut self, i: usize, id: u64) {
+        let r = &mut self.world.robots[i];
+        r.carrying = Some(id);
+        r.target = None;
+        self.set_state(i, State::Delivery);
+        self.seek_goal(i);
     }
 
     /// Robot `i` no longer heads for the item in `slot`.

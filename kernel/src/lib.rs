@@ -25,6 +25,7 @@
 //! - [`trace`]: the JSON Lines trace format and writer.
 //! - [`trace_check`]: the properties every trace must satisfy.
 //! - [`sim`]: one run and its event loop.
+//! - [`scene`]: a few robots placed by hand, run by the same controller (for the model).
 //! - `stepped`: the fixed-step reference integrator (baseline, cross-check).
 
 pub mod allocation;
@@ -41,6 +42,7 @@ pub mod metrics;
 mod prediction;
 pub mod rng;
 pub mod sampler;
+pub mod scene;
 pub mod sim;
 mod stepped;
 pub mod trace;

@@ -273,6 +273,18 @@ impl<'a> Sim<'a> {
         opts: RunOptions,
     ) -> Result<Self, RunError> {
         let world = World::new(cfg, seed).ok_or(RunError::Placement(cfg.n_robots))?;
+        Ok(Self::with_world(cfg, policy, world, trace, opts))
+    }
+
+    /// A run over a world already laid out (`World::new`'s, or a scene's
+    /// with its robots moved: `scene`), every robot in Wait.
+    pub(crate) fn with_world(
+        cfg: &'a Config,
+        policy: Box<dyn Policy>,
+        world: World,
+        trace: &'a mut dyn TraceSink,
+        opts: RunOptions,
+    ) -> Self {
         let n = world.robots.len();
         let mut ledger = Ledger::new(cfg);
         ledger.n_active = 0;
@@ -293,7 +305,7 @@ impl<'a> Sim<'a> {
         for (slot, f) in world.food.iter().enumerate() {
             grid.insert_food(slot, grid.cell_of(f.p));
         }
-        Ok(Sim {
+        Sim {
             cfg,
             ledger,
             ticks: TickSampler::new(
@@ -363,10 +375,10 @@ impl<'a> Sim<'a> {
             }),
             diag: Diagnostics::default(),
             world,
-        })
+        }
     }
 
-    fn start(&mut self, seed: u64) {
+    pub(crate) fn start(&mut self, seed: u64) {
         self.write_header(seed);
         let end = self.cfg.duration();
         self.calendar
@@ -603,7 +615,7 @@ impl<'a> Sim<'a> {
         }
     }
 
-    fn run_loop(&mut self) -> Result<(), RunError> {
+    pub(crate) fn run_loop(&mut self) -> Result<(), RunError> {
         let mut instant = (f64::NEG_INFINITY, 0u64);
         let per_instant = MAX_EVENTS_PER_INSTANT.max(10 * self.world.robots.len() as u64);
         while let Some((key, event)) = self.calendar.pop() {

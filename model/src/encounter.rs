@@ -11,6 +11,7 @@
 //! start lattice, spread over the nest's inside.
 
 use crate::geometry::TravelLaws;
+use crate::threading::Threading;
 use kernel::Config;
 
 /// A function of the crowd on the rim tabulated on a fine grid of crowd
@@ -125,6 +126,10 @@ pub struct Encounters {
     /// 90 deg minus the cone. None for the contact robot, whose departure
     /// heading is chosen clear of its neighbours.
     departure_cone: Option<f64>,
+    /// The foot-bot's arrivals at the crowd, followed with the kernel's
+    /// controller (`threading`); None for the contact robot, whose rim is
+    /// the rods' pockets above.
+    threading: Option<Threading>,
     n_total: f64,
 }
 
@@ -279,6 +284,8 @@ impl Encounters {
                 ),
                 _ => None,
             },
+            threading: (cfg.sensing == kernel::config::SensingModel::Ir)
+                .then(|| Threading::new(cfg)),
             n_total: cfg.n_robots as f64,
         };
         // At most C / d robots fit on the rim; no more than N_T stand there.
@@ -457,8 +464,25 @@ impl Encounters {
     /// it and `trapped` ones bouncing in its pockets, not counting those of
     /// the arrivals trapped in turn (they depend on how long they stay,
     /// [`Encounters::trapped_share`]).
+    /// The foot-bot's: those of its arrivals that get in (`threading`).
     pub fn per_arrival(&self, standing: f64, trapped: f64) -> f64 {
+        if let Some(t) = &self.threading {
+            let a = t.at(standing);
+            return (1.0 - a.held) * a.avoidances;
+        }
         self.rim_crowd(standing, trapped).sliding * self.slide_steps()
+    }
+
+    /// Mean seconds one arrival at the rim spends getting past the crowd,
+    /// not counting the arrivals trapped (held by the solver): the contact
+    /// robot side-steps [`Encounters::per_arrival`] times, each `cycle`
+    /// long; the foot-bot's time is its arrivals' that get in (`threading`).
+    pub fn sliding_s(&self, standing: f64, trapped: f64, cycle: f64) -> f64 {
+        if let Some(t) = &self.threading {
+            let a = t.at(standing);
+            return (1.0 - a.held) * a.extra_s;
+        }
+        self.per_arrival(standing, trapped) * cycle
     }
 
     /// The chance that an arrival landing `offset` metres along the rim
@@ -496,13 +520,20 @@ impl Encounters {
     /// The chance that an arrival at the rim is trapped between two
     /// standing robots until one of them leaves, `trapped` others being
     /// trapped already.
+    /// The foot-bot's: the share of its arrivals held (`threading`).
     pub fn trapped_share(&self, standing: f64, trapped: f64) -> f64 {
+        if let Some(t) = &self.threading {
+            return t.at(standing).held;
+        }
         self.rim_crowd(standing, trapped).trapped
     }
 
     /// Avoidances per second of one trapped robot, with `standing` robots
     /// on the rim.
     pub fn trapped_rate(&self, standing: f64) -> f64 {
+        if let Some(t) = &self.threading {
+            return t.at(standing).held_rate;
+        }
         self.trap_rate.at(standing)
     }
 
@@ -793,9 +824,16 @@ mod tests {
         assert_eq!(enc.rim_crowd(0.0, 0.0).trapped, 0.0);
     }
 
+    /// The contact robot's pockets (the foot-bot's held arrivals are its
+    /// `threading`'s, measured on a crowd without them).
     #[test]
     fn trapped_robots_fill_the_pockets() {
-        let enc = encounters();
+        let cfg = Config {
+            sensing: kernel::config::SensingModel::Contact,
+            wheel_axis: 0.0,
+            ..Config::default()
+        };
+        let enc = Encounters::new(&cfg, &TravelLaws::new(&cfg));
         let n = 10.0;
         let empty = enc.trapped_share(n, 0.0);
         let one = enc.trapped_share(n, 1.0);
@@ -812,7 +850,8 @@ mod tests {
         // runs into the other neighbour, plus the way back: between half
         // and twice the side-step rate.
         // That is the contact robot's (`pocket` follows it); the foot-bot
-        // bounces once per side-step cycle, turns included.
+        // (`threading`, the kernel's controller) bounces about once per
+        // side-step cycle, turns included.
         let cfg = Config {
             sensing: kernel::config::SensingModel::Contact,
             wheel_axis: 0.0,
@@ -828,12 +867,10 @@ mod tests {
         }
         let foot_bot = Config::default();
         let enc = encounters();
-        for n in [3.0, 8.0, 12.0] {
+        let cycle = side_step_cycle(&foot_bot);
+        for n in [6.0, 8.0, 12.0] {
             let r = enc.trapped_rate(n);
-            assert!(
-                (r - 1.0 / side_step_cycle(&foot_bot)).abs() < 1e-12,
-                "n {n}: {r}"
-            );
+            assert!(r > 0.5 / cycle && r < 2.0 / cycle, "n {n}: {r}");
         }
     }
 }

@@ -17,6 +17,8 @@
 //!   the nest's rim (who side-steps past it, who is trapped in it).
 //! - [`pocket`]: one arrival trapped between two standing robots, followed
 //!   with the controller's rules.
+//! - [`threading`]: a loaded foot-bot threading the rim's crowd, followed
+//!   with the kernel's own controller (`kernel::scene`).
 //! - [`harvest`]: the sighting rate, items near the nest being taken first.
 //! - [`classes`]: exponent and threshold classes; ARTM's transfer matrix.
 //! - [`dephase`]: one run's curve averaged over the runs' clock spread.
@@ -42,6 +44,7 @@ pub mod pocket;
 pub mod solver;
 pub mod steady;
 pub mod targets;
+pub mod threading;
 pub mod trip;
 pub mod validation;
 

@@ -13,7 +13,7 @@
 
 use crate::classes::{artm_transfer, Classes};
 use crate::dephase;
-use crate::encounter::Encounters;
+use crate::encounter::{side_step_cycle, Encounters};
 use crate::future::Future;
 use crate::geometry::TravelLaws;
 use crate::harvest::{self, Traffic};
@@ -352,7 +352,7 @@ fn integrate(
             find_rate_uniform: harvest::uniform_rate(cfg, laws),
             find_rate: legs.search.mean_rate(60.0, dt),
             find_rate_second_leg: legs.search.second_leg_rate,
-            arrival_delay_s: enc.per_arrival(fb.standing, fb.trapped) * cfg.side_step_time,
+            arrival_delay_s: enc.sliding_s(fb.standing, fb.trapped, side_step_cycle(cfg)),
             own_gap_share: own_gap / loaded.max(1e-12),
             trapped_share: enc.trapped_share(fb.standing, fb.trapped)
                 * (1.0 - own_gap / at_rim.max(1e-12)),

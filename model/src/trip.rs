@@ -208,7 +208,7 @@ impl TripLegs {
         // outward leg) side-step as arrivals into an open gap do
         // (docs/model.md §13.2); the in-view ones include the depth already.
         let cycle = side_step_cycle(cfg);
-        let sliding_s = enc.per_arrival(fb.standing, fb.trapped) * cycle;
+        let sliding_s = enc.sliding_s(fb.standing, fb.trapped, cycle);
         let own_gap_s = enc.per_own_gap_arrival(fb.standing, fb.trapped) * cycle;
         let layout = Layout::new(cfg, laws, fb.traffic);
         let mut in_view = InView::new(cfg, &layout);
