@@ -467,7 +467,7 @@ impl Encounters {
     /// The foot-bot's: those of its arrivals that get in (`threading`).
     pub fn per_arrival(&self, standing: f64, trapped: f64) -> f64 {
         if let Some(t) = &self.threading {
-            let a = t.at(standing);
+            let a = t.at(standing).uniform;
             return (1.0 - a.held) * a.avoidances;
         }
         self.rim_crowd(standing, trapped).sliding * self.slide_steps()
@@ -479,10 +479,28 @@ impl Encounters {
     /// long; the foot-bot's time is its arrivals' that get in (`threading`).
     pub fn sliding_s(&self, standing: f64, trapped: f64, cycle: f64) -> f64 {
         if let Some(t) = &self.threading {
-            let a = t.at(standing);
+            let a = t.at(standing).uniform;
             return (1.0 - a.held) * a.extra_s;
         }
         self.per_arrival(standing, trapped) * cycle
+    }
+
+    /// [`Encounters::sliding_s`] for an arrival by the gap it left through.
+    pub fn own_gap_sliding_s(&self, standing: f64, trapped: f64, cycle: f64) -> f64 {
+        if let Some(t) = &self.threading {
+            let a = t.at(standing).own_gap;
+            return (1.0 - a.held) * a.extra_s;
+        }
+        self.per_own_gap_arrival(standing, trapped) * cycle
+    }
+
+    /// The chance that an arrival by the gap it left through is held at the
+    /// rim: never for the contact robot (its gap is open), the foot-bot's
+    /// from `threading` (its IR ring reacts to the gap's edges).
+    pub fn own_gap_held_share(&self, standing: f64) -> f64 {
+        self.threading
+            .as_ref()
+            .map_or(0.0, |t| t.at(standing).own_gap.held)
     }
 
     /// The chance that an arrival landing `offset` metres along the rim
@@ -509,6 +527,10 @@ impl Encounters {
     /// crowd never traps it, and it is blocked as often as an arrival that
     /// lands in an open gap: the sliding share given no trap.
     pub fn per_own_gap_arrival(&self, standing: f64, trapped: f64) -> f64 {
+        if let Some(t) = &self.threading {
+            let a = t.at(standing).own_gap;
+            return (1.0 - a.held) * a.avoidances;
+        }
         let crowd = self.rim_crowd(standing, trapped);
         if crowd.trapped < 1.0 {
             crowd.sliding / (1.0 - crowd.trapped) * self.slide_steps()
@@ -523,7 +545,7 @@ impl Encounters {
     /// The foot-bot's: the share of its arrivals held (`threading`).
     pub fn trapped_share(&self, standing: f64, trapped: f64) -> f64 {
         if let Some(t) = &self.threading {
-            return t.at(standing).held;
+            return t.at(standing).uniform.held;
         }
         self.rim_crowd(standing, trapped).trapped
     }
@@ -532,7 +554,7 @@ impl Encounters {
     /// on the rim.
     pub fn trapped_rate(&self, standing: f64) -> f64 {
         if let Some(t) = &self.threading {
-            return t.at(standing).held_rate;
+            return t.at(standing).uniform.held_rate;
         }
         self.trap_rate.at(standing)
     }

@@ -96,7 +96,8 @@ enum Step {
     To(State),
     /// Reaches the rim, where the crowd may trap it.
     AtRim,
-    /// Reaches the rim by the gap it left through: no crowd in the way.
+    /// Reaches the rim by the gap it left through: the contact robot's
+    /// crowd never traps it there, the foot-bot's seldom.
     AtOwnGap,
     /// Enters the nest (back from the rim, or freed from a trap).
     Arrive,
@@ -323,14 +324,21 @@ pub fn run(cfg: &Config, policy: PolicyKind, setup: &Setup, stride: usize, seed:
         for (i, step) in std::mem::take(&mut calendar[k]) {
             let to = match step {
                 Step::To(to) => to,
-                Step::AtRim => {
-                    contacts += 1;
-                    let p = if *congestion {
-                        enc.trapped_share(standing as f64, trapped.len() as f64)
+                Step::AtRim | Step::AtOwnGap => {
+                    let own = matches!(step, Step::AtOwnGap);
+                    if own {
+                        own_gap += 1;
                     } else {
-                        0.0
+                        contacts += 1;
+                    }
+                    let p = match (*congestion, own) {
+                        (false, _) => 0.0,
+                        (true, false) => enc.trapped_share(standing as f64, trapped.len() as f64),
+                        (true, true) => enc.own_gap_held_share(standing as f64),
                     };
-                    if rng.traps.random::<f64>() < p {
+                    // (No draw where nothing can trap: the contact robot's
+                    // own-gap arrivals keep the stream as it was.)
+                    if (p > 0.0 || !own) && rng.traps.random::<f64>() < p {
                         // Beside two of the standing robots, at random.
                         let crowd: Vec<usize> =
                             (0..n_total).filter(|&j| on_rim(&robots[j])).collect();
@@ -344,10 +352,6 @@ pub fn run(cfg: &Config, policy: PolicyKind, setup: &Setup, stride: usize, seed:
                             continue;
                         }
                     }
-                    arrival(i, &robots[i], legs.deposit, k, &mut calendar)
-                }
-                Step::AtOwnGap => {
-                    own_gap += 1;
                     arrival(i, &robots[i], legs.deposit, k, &mut calendar)
                 }
                 Step::Arrive => arrival(i, &robots[i], legs.deposit, k, &mut calendar),

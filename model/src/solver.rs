@@ -417,10 +417,19 @@ fn integrate(
         } else {
             0.0
         };
+        // An arrival by its own gap is never trapped by the contact robot's
+        // crowd; the foot-bot's is, less often (`threading`).
+        let p_own = if opts.congestion {
+            enc.own_gap_held_share(standing)
+        } else {
+            0.0
+        };
         let (free_loaded, free_empty) = (trapped_loaded * freed, trapped_empty * freed);
-        trapped_loaded += p_trap * now_[LOADED_AT_RIM] - free_loaded;
+        trapped_loaded += p_trap * now_[LOADED_AT_RIM] + p_own * now_[LOADED_OWN_GAP] - free_loaded;
         trapped_empty += p_trap * now_[EMPTY_AT_RIM] - free_empty;
-        let to_deposit = (1.0 - p_trap) * now_[LOADED_AT_RIM] + free_loaded + now_[LOADED_OWN_GAP];
+        let to_deposit = (1.0 - p_trap) * now_[LOADED_AT_RIM]
+            + free_loaded
+            + (1.0 - p_own) * now_[LOADED_OWN_GAP];
         let empty_home = (1.0 - p_trap) * now_[EMPTY_AT_RIM] + free_empty + now_[EMPTY_INSIDE];
         // A robot that reached the nest at t_k is credited deposit_time later.
         let credit = if legs.deposit == 0 {

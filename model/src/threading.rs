@@ -24,7 +24,7 @@
 use crate::encounter::blocking_reach;
 use crate::geometry::arrival_depth;
 use kernel::geometry::Vec2;
-use kernel::scene::rim_arrival;
+use kernel::scene::{rim_arrival, Arrival};
 use kernel::Config;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -44,9 +44,9 @@ const ARRIVALS: usize = 64;
 const ATTEMPTS: usize = 8;
 const SEED: u64 = 0x7468_7265_6164;
 
-/// What arrivals meet at one crowd size.
+/// What became of the arrivals of one kind at one crowd size.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct AtCrowd {
+pub struct Outcome {
     /// Share of arrivals held (not in within the horizon).
     pub held: f64,
     /// Mean seconds beyond the straight drive in, of those that got in.
@@ -57,10 +57,55 @@ pub struct AtCrowd {
     pub held_rate: f64,
 }
 
-/// The foot-bot's arrivals at every crowd size from 0 to `n_robots - 1`.
+/// What arrivals meet with a given number of robots standing: those from
+/// a uniform bearing, and those coming back by the gap they left through
+/// (a bearing uniform between its two neighbours, the crowd otherwise as
+/// it was).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct AtCrowd {
+    pub uniform: Outcome,
+    pub own_gap: Outcome,
+}
+
+/// The foot-bot's arrivals with 0 to `n_robots - 1` robots standing.
 #[derive(Clone, Debug)]
 pub struct Threading {
     pub by_crowd: Vec<AtCrowd>,
+}
+
+/// Sums over arrivals, for an [`Outcome`].
+#[derive(Default)]
+struct Tally {
+    tried: usize,
+    got_in: usize,
+    extra_s: f64,
+    avoidances: f64,
+    held_avoidances: f64,
+}
+
+impl Tally {
+    fn add(&mut self, a: &Arrival, straight_s: f64) {
+        self.tried += 1;
+        match a.in_nest_s {
+            Some(t) => {
+                self.got_in += 1;
+                self.extra_s += (t - straight_s).max(0.0);
+                self.avoidances += a.avoidances as f64;
+            }
+            None => self.held_avoidances += a.avoidances as f64,
+        }
+    }
+
+    fn outcome(&self) -> Outcome {
+        let held = self.tried - self.got_in;
+        let per = |x: f64, n: usize| if n > 0 { x / n as f64 } else { 0.0 };
+        Outcome {
+            held: per(held as f64, self.tried),
+            extra_s: per(self.extra_s, self.got_in),
+            avoidances: per(self.avoidances, self.got_in),
+            held_rate: per(self.held_avoidances, held) / HORIZON,
+        }
+    }
 }
 
 impl Threading {
@@ -71,19 +116,25 @@ impl Threading {
         }
     }
 
-    /// Linear in the crowd size between the integers measured.
+    /// Linear in the number standing between the integers measured.
     pub fn at(&self, standing: f64) -> AtCrowd {
         let last = self.by_crowd.len() - 1;
         let u = standing.clamp(0.0, last as f64);
         let i = (u.floor() as usize).min(last.saturating_sub(1));
         let (a, b) = (self.by_crowd[i], self.by_crowd[(i + 1).min(last)]);
         let w = u - i as f64;
-        let mix = |x: f64, y: f64| x * (1.0 - w) + y * w;
+        let mix = |x: Outcome, y: Outcome| {
+            let m = |p: f64, q: f64| p * (1.0 - w) + q * w;
+            Outcome {
+                held: m(x.held, y.held),
+                extra_s: m(x.extra_s, y.extra_s),
+                avoidances: m(x.avoidances, y.avoidances),
+                held_rate: m(x.held_rate, y.held_rate),
+            }
+        };
         AtCrowd {
-            held: mix(a.held, b.held),
-            extra_s: mix(a.extra_s, b.extra_s),
-            avoidances: mix(a.avoidances, b.avoidances),
-            held_rate: mix(a.held_rate, b.held_rate),
+            uniform: mix(a.uniform, b.uniform),
+            own_gap: mix(a.own_gap, b.own_gap),
         }
     }
 }
@@ -109,72 +160,68 @@ fn rods(cfg: &Config, rng: &mut ChaCha8Rng, n: usize, ring: f64) -> Vec<Vec2> {
         .collect()
 }
 
-fn at_crowd(cfg: &Config, n: usize) -> AtCrowd {
-    let mut rng = ChaCha8Rng::seed_from_u64(SEED ^ n as u64);
+/// A bearing uniform (by `u` in [0, 1)) between the two neighbours of
+/// the spot `left` was vacated from: a landing in the gap it left through,
+/// anywhere between the same two centres (docs/model.md §13.2). With fewer
+/// than two neighbours, anywhere.
+fn within_own_gap(cfg: &Config, crowd: &[Vec2], left: Vec2, u: f64) -> f64 {
+    let c = Vec2::from(cfg.nest_center());
+    let bearing = |p: Vec2| (p - c).y.atan2((p - c).x);
+    let home = bearing(left);
+    if crowd.len() < 2 {
+        return home + TAU * u;
+    }
+    // Angles of the others from the vacated spot, counter-clockwise in
+    // (0, 2 pi): the nearest on each side bound the gap.
+    let ahead = |p: &Vec2| (bearing(*p) - home).rem_euclid(TAU);
+    let next = crowd.iter().map(ahead).fold(TAU, f64::min);
+    let previous = crowd.iter().map(ahead).fold(0.0, f64::max) - TAU;
+    home + previous + (next - previous) * u
+}
+
+/// The chain at `standing + 1` robots: each step one leaves at random,
+/// so `standing` stand when the arrivals come; it comes back by its gap
+/// (measured, the crowd unchanged), then arrivals from uniform bearings
+/// until one gets in (measured, each), which stays where it stopped.
+fn at_crowd(cfg: &Config, standing: usize) -> AtCrowd {
+    let mut rng = ChaCha8Rng::seed_from_u64(SEED ^ standing as u64);
     let depth = arrival_depth(cfg);
     let ring = cfg.nest_radius - depth;
-    let straight = (START + depth) / cfg.robot_speed;
-    let mut crowd = rods(cfg, &mut rng, n, ring);
-    let burn_in = 2 * n + 8;
-    let (mut tried, mut got_in, mut extra, mut avoided, mut held_avoided) = (0, 0, 0.0, 0.0, 0.0);
-    let mut step = 0;
-    // (A rim where every scene fails would never fill the count.)
-    while (tried < ARRIVALS || step < burn_in) && step < burn_in + 8 * ARRIVALS {
+    let straight_s = (START + depth) / cfg.robot_speed;
+    let arrive = |crowd: &[Vec2], bearing: f64, seed: u64| {
+        let start = on_circle(cfg, cfg.nest_radius + START, bearing);
+        rim_arrival(cfg, crowd, start, HORIZON, seed).ok()
+    };
+    let mut crowd = rods(cfg, &mut rng, standing + 1, ring);
+    let burn_in = 2 * standing + 8;
+    let (mut uniform, mut own_gap) = (Tally::default(), Tally::default());
+    for step in 0..burn_in + ARRIVALS {
         let measured = step >= burn_in;
-        let left = (n > 0).then(|| crowd.swap_remove(rng.random_range(0..crowd.len())));
-        let mut settled = false;
+        let left = crowd.swap_remove(rng.random_range(0..crowd.len()));
+        if measured {
+            let bearing = within_own_gap(cfg, &crowd, left, rng.random());
+            if let Some(a) = arrive(&crowd, bearing, rng.random()) {
+                own_gap.add(&a, straight_s);
+            }
+        }
+        let mut stays = left;
         for _ in 0..ATTEMPTS {
-            let start = on_circle(cfg, cfg.nest_radius + START, rng.random_range(0.0..TAU));
-            let seed = rng.random::<u64>();
-            let Ok(a) = rim_arrival(cfg, &crowd, start, HORIZON, seed) else {
+            let Some(a) = arrive(&crowd, rng.random_range(0.0..TAU), rng.random()) else {
                 continue;
             };
             if measured {
-                tried += 1;
+                uniform.add(&a, straight_s);
             }
-            match a.in_nest_s {
-                Some(t) => {
-                    if measured {
-                        got_in += 1;
-                        extra += (t - straight).max(0.0);
-                        avoided += a.avoidances as f64;
-                    }
-                    if n > 0 {
-                        crowd.push(a.at);
-                    }
-                    settled = true;
-                    break;
-                }
-                None if measured => held_avoided += a.avoidances as f64,
-                None => {}
-            }
-            if measured && tried >= ARRIVALS {
+            if a.in_nest_s.is_some() {
+                stays = a.at;
                 break;
             }
         }
-        if let (false, Some(p)) = (settled, left) {
-            crowd.push(p);
-        }
-        step += 1;
+        crowd.push(stays);
     }
-    let held = tried - got_in;
     AtCrowd {
-        held: held as f64 / tried.max(1) as f64,
-        extra_s: if got_in > 0 {
-            extra / got_in as f64
-        } else {
-            0.0
-        },
-        avoidances: if got_in > 0 {
-            avoided / got_in as f64
-        } else {
-            0.0
-        },
-        held_rate: if held > 0 {
-            held_avoided / (held as f64 * HORIZON)
-        } else {
-            0.0
-        },
+        uniform: uniform.outcome(),
+        own_gap: own_gap.outcome(),
     }
 }
 
@@ -191,12 +238,16 @@ mod tests {
     #[test]
     fn a_fuller_rim_holds_more_arrivals() {
         let t = Threading::new(&paper());
-        let empty = t.by_crowd[0];
-        assert_eq!(empty.held, 0.0);
-        assert_eq!(empty.avoidances, 0.0);
-        assert!(empty.extra_s < 0.2, "{empty:?}");
-        let (few, many) = (t.at(4.0), t.at(12.0));
+        for empty in [t.by_crowd[0].uniform, t.by_crowd[0].own_gap] {
+            assert_eq!(empty.held, 0.0);
+            assert_eq!(empty.avoidances, 0.0);
+            assert!(empty.extra_s < 0.2, "{empty:?}");
+        }
+        let (few, many) = (t.at(4.0).uniform, t.at(12.0).uniform);
         assert!(many.held > few.held + 0.2, "{few:?} {many:?}");
         assert!(many.held_rate > 0.3 && many.held_rate < 1.0, "{many:?}");
+        // Its own gap is open: an arrival there is held less often.
+        let own = t.at(10.0);
+        assert!(own.own_gap.held < own.uniform.held, "{own:?}");
     }
 }

@@ -75,21 +75,6 @@ fn rim_exit(laws: &TravelLaws, start_blocked: f64, reflect: f64, turn_s: f64, dt
     unblocked.retried(&turn, q)
 }
 
-/// Whether the robot's deliveries come home by the gap they left through
-/// (docs/model.md §13.6, "Home by the gap it left through"): the contact
-/// robot's do. The mechanism's premise is that an arrival inside its own
-/// open gap passes the crowd at once, and the kernel's traces bear that
-/// out for the contact robot only (`analysis legs`, deliveries within
-/// 0.15 m of their exit: 4.0 s in the rim band and 1.8 % held over 20 s at
-/// ideal-L3 ARTM). The foot-bot's IR ring reacts to the gap's edges: 10-15
-/// s in the band, 4-7 avoidances and 6-11 % held over 20 s there, time the
-/// model does not derive yet. So for the foot-bot every arrival lands
-/// uniformly on the ring, whose over-trapping is then the lesser error
-/// (the design with the mechanism for both robots is in §13.6).
-fn own_gap_applies(cfg: &Config) -> bool {
-    cfg.sensing != kernel::config::SensingModel::Ir
-}
-
 /// Midpoints of `n` equal parts of (-pi/2, pi/2).
 fn half_turn(n: usize) -> impl Iterator<Item = f64> {
     (0..n).map(move |k| ((k as f64 + 0.5) / n as f64 - 0.5) * std::f64::consts::PI)
@@ -200,26 +185,19 @@ impl TripLegs {
         let dt = cfg.control_period;
         let touch = cfg.robot_radius + cfg.food_radius;
         let ticks = |seconds: f64| (seconds / dt).round().max(0.0) as usize;
-        // Each side-step of an arrival that slides past the crowd takes
-        // `side_step_time`; the trapped ones are held by the solver. Past
-        // the rim, the foot-bot drives on until its ground sensors are in.
-        // Deliveries that come home by the gap they left through (the
-        // in-view ones, and the share of the searches that sight on the
-        // outward leg) side-step as arrivals into an open gap do
+        // Getting past the crowd at the rim takes time (the contact robot's
+        // side-steps, the foot-bot's threading); the trapped ones are held
+        // by the solver. Past the rim, the foot-bot drives on until its
+        // ground sensors are in. Deliveries that come home by the gap they
+        // left through (the in-view ones, and the share of the searches
+        // that sight on the outward leg) take an open gap's time
         // (docs/model.md §13.2); the in-view ones include the depth already.
         let cycle = side_step_cycle(cfg);
         let sliding_s = enc.sliding_s(fb.standing, fb.trapped, cycle);
-        let own_gap_s = enc.per_own_gap_arrival(fb.standing, fb.trapped) * cycle;
+        let own_gap_s = enc.own_gap_sliding_s(fb.standing, fb.trapped, cycle);
         let layout = Layout::new(cfg, laws, fb.traffic);
         let mut in_view = InView::new(cfg, &layout);
-        // Only the contact robot comes home by its own gap (see
-        // `own_gap_applies`); the foot-bot lands uniformly, as before.
-        let applies = own_gap_applies(cfg);
-        let in_view_own_gap = if applies {
-            in_view_own_gap(cfg, enc, fb.standing)
-        } else {
-            0.0
-        };
+        let in_view_own_gap = in_view_own_gap(cfg, enc, fb.standing);
         let slide = ticks(in_view_own_gap * own_gap_s + (1.0 - in_view_own_gap) * sliding_s);
         for o in &mut in_view.outcomes {
             o.1 += slide;
@@ -232,11 +210,7 @@ impl TripLegs {
             reflection_turn_s(cfg),
             dt,
         );
-        let own_gap = if applies {
-            own_gap_by_tick(cfg, laws, enc, fb.standing, &search)
-        } else {
-            vec![0.0; search.on_leg.len()]
-        };
+        let own_gap = own_gap_by_tick(cfg, laws, enc, fb.standing, &search);
         let searching = (cfg.t2_steps as usize).saturating_sub(exit_rim.mean().round() as usize);
         let by_own_gap = search.share(&own_gap, searching.max(1));
         let arrival_delay = (1.0 - by_own_gap) * sliding_s
@@ -289,8 +263,9 @@ pub struct TripKernels {
     /// there which arrivals the crowd traps, `encounter::trapped_share`).
     pub loaded_at_rim: Vec<f64>,
     /// Of `loaded_at_rim`, those back by the gap they left through (the
-    /// item sighted on the outward leg, or in view at the start): no crowd
-    /// stands in their way.
+    /// item sighted on the outward leg, or in view at the start): the
+    /// contact robot's crowd never traps them, the foot-bot's seldom
+    /// (`threading`).
     pub loaded_own_gap: Vec<f64>,
     pub empty_at_rim: Vec<f64>,
     /// Enters the nest at T2 from inside it (no rim on the way).
