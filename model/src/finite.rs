@@ -145,12 +145,11 @@ pub struct Setup {
 }
 
 impl Setup {
-    /// The legs of `cfg` with the rates `fb` (the deterministic solution's
-    /// self-consistent ones, so both versions share them), the rim trapping
-    /// arrivals if `congestion`.
-    pub fn new(cfg: &Config, fb: Feedback, congestion: bool) -> Self {
+    /// The legs of `cfg` with the rates `fb` and the rim's encounters `enc`
+    /// (the deterministic solution's, so both versions share them and the
+    /// threading scenes run once), the rim trapping arrivals if `congestion`.
+    pub fn new(cfg: &Config, fb: Feedback, enc: Encounters, congestion: bool) -> Self {
         let laws = TravelLaws::new(cfg);
-        let enc = Encounters::new(cfg, &laws);
         let legs = TripLegs::new(cfg, &laws, &enc, fb);
         Self {
             enc,
@@ -529,7 +528,7 @@ mod tests {
         let cfg = Config::default();
         for policy in PolicyKind::ALL {
             let sol = solve(&cfg, policy, Options::default());
-            let setup = Setup::new(&cfg, sol.feedback, true);
+            let setup = Setup::new(&cfg, sol.feedback, sol.encounters.clone(), true);
             let a = run(&cfg, policy, &setup, 10, 7);
             let b = run(&cfg, policy, &setup, 10, 7);
             assert_eq!(a.food, b.food);

@@ -141,6 +141,9 @@ pub struct Solution {
     pub steady: Steady,
     /// The options it was solved with.
     pub options: Options,
+    /// The rim's encounters it was solved with (the foot-bot's hold the
+    /// threading scenes), for the finite version to share.
+    pub encounters: Encounters,
 }
 
 /// The quantities the equations read back from the departures so far,
@@ -348,6 +351,7 @@ fn integrate(
         feedback: fb,
         steady: Steady::default(),
         options: opts,
+        encounters: enc.clone(),
         rates: Rates {
             find_rate_uniform: harvest::uniform_rate(cfg, laws),
             find_rate: legs.search.mean_rate(60.0, dt),

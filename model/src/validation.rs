@@ -315,7 +315,12 @@ pub fn compare_solution(
         })
         .collect::<Result<_, _>>()?;
 
-    let setup = crate::finite::Setup::new(cfg, solution.feedback, solution.options.congestion);
+    let setup = crate::finite::Setup::new(
+        cfg,
+        solution.feedback,
+        solution.encounters.clone(),
+        solution.options.congestion,
+    );
     let finite: Vec<RunCurves> = (0..FINITE_SAMPLES as u64)
         .into_par_iter()
         .map(|r| {
