@@ -38,6 +38,7 @@ use crate::sim::Sim;
 use crate::trace::{EventKind, EventRecord, FoodRecord, Record, ReportRecord};
 use crate::world::{AfterTurn, Maneuver, State};
 use rand::Rng;
+use smallvec::SmallVec;
 use std::f64::consts::FRAC_PI_4;
 
 /// Bearing below which a steering robot is taken to face its goal and
@@ -330,10 +331,6 @@ impl Sim<'_> {
                 self.count_avoidance(i, j);
             }
         }
-        let lit: Vec<f64> = hits
-            .iter()
-            .map(|x| h + self.ring.angles[x.sensor])
-            .collect();
         let boxed_in = self.boxed_in(i);
         let goal_directed = self.world.robots[i].state.is_goal_directed();
         let choice = if boxed_in {
@@ -342,21 +339,26 @@ impl Sim<'_> {
             // The reference's grid, relative to the heading: the free heading
             // nearest the goal, or a uniformly chosen free one jittered
             // within its grid cell.
-            let sensors: Vec<usize> = hits.iter().map(|x| x.sensor).collect();
-            let free = grid.free(&sensors);
+            let free = || grid.free(hits.iter().map(|x| x.sensor));
             if goal_directed {
                 let goal = wrap(self.goal_heading(i) - h);
-                heading::ReferenceGrid::nearest(&free, goal).map(|r| (h + r, AfterTurn::SideStep))
-            } else if free.is_empty() {
-                None
+                heading::ReferenceGrid::nearest(free(), goal).map(|r| (h + r, AfterTurn::SideStep))
             } else {
-                let half = grid.half_step();
-                let rng = &mut self.world.streams[i].heading;
-                let k = ((rng.random::<f64>() * free.len() as f64) as usize).min(free.len() - 1);
-                let jitter = (2.0 * rng.random::<f64>() - 1.0) * half;
-                Some((wrap(h + free[k] + jitter), AfterTurn::Walk))
+                let n_free = free().count();
+                (n_free > 0).then(|| {
+                    let half = grid.half_step();
+                    let rng = &mut self.world.streams[i].heading;
+                    let k = ((rng.random::<f64>() * n_free as f64) as usize).min(n_free - 1);
+                    let jitter = (2.0 * rng.random::<f64>() - 1.0) * half;
+                    let free_k = free().nth(k).expect("k is below the free count");
+                    (wrap(h + free_k + jitter), AfterTurn::Walk)
+                })
             }
         } else {
+            let lit: SmallVec<[f64; 24]> = hits
+                .iter()
+                .map(|x| h + self.ring.angles[x.sensor])
+                .collect();
             let free = FreeSet::new(&lit, self.free_margin);
             if goal_directed {
                 free.nearest(self.goal_heading(i))
@@ -373,12 +375,13 @@ impl Sim<'_> {
     }
 
     /// The ring of robot `i` now, against every robot near enough to be seen.
-    fn read_ring(&self, i: usize) -> Vec<crate::ir_ring::Hit> {
+    fn read_ring(&self, i: usize) -> crate::ir_ring::Hits {
         let t = self.now.t;
         let r = &self.world.robots[i];
-        let (p, h) = (r.pos(t), r.body_heading(t));
+        let p = r.pos(t);
         let reach2 = self.ring.reach() * self.ring.reach();
-        let mut others: Vec<(usize, Vec2)> = self
+        // On the stack: a ring's reach holds a dozen bodies at most.
+        let mut others: SmallVec<[(usize, Vec2); 16]> = self
             .grid
             .members_near(self.grid.robot_cell(i))
             .filter(|m| m.id as usize != i)
@@ -386,7 +389,8 @@ impl Sim<'_> {
             .filter(|(_, c)| (c - p).norm_squared() <= reach2 * (1.0 + 1e-12))
             .collect();
         others.sort_unstable_by_key(|o| o.0);
-        self.ring.read(p, h, &others, self.world.side)
+        self.ring
+            .read_turned(p, &r.body_rotation_at(t), &others, self.world.side)
     }
 
     /// Whether a front sensor of robot `i` is lit now.
@@ -602,7 +606,7 @@ impl Sim<'_> {
     fn home(&self, i: usize) -> bool {
         let r = &self.world.robots[i];
         let t = self.now.t;
-        let (p, rot) = (r.pos(t), nalgebra::Rotation2::new(r.heading_at(t)));
+        let (p, rot) = (r.pos(t), r.rotation_at(t));
         let (c, nest_r) = (self.world.nest_c, self.world.nest_r);
         self.ground
             .iter()
@@ -963,8 +967,7 @@ impl Sim<'_> {
         r.seg_p0 = p;
         r.v = m.v;
         self.grid.set_motion(i, p, m.v, t);
-        r.heading = m.heading;
-        r.omega = m.omega;
+        r.set_turn(m.heading, m.omega);
         r.epoch += 1;
         if state != old_state {
             r.state = state;

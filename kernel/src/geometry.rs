@@ -262,6 +262,41 @@ pub fn ray_box_span(q: Vec2, w: Vec2, u: Vec2, s0: f64, s1: f64, radius: f64) ->
     )?)
 }
 
+/// When a point moving as `q + w t` is inside the box `{x : x.u in [lo, hi],
+/// |x.n| <= half}` (`u` a unit vector, `n` its normal): a square-root-free
+/// bound for whatever lies inside the box.
+#[inline]
+pub fn box_span(q: Vec2, w: Vec2, u: Vec2, (lo, hi): (f64, f64), half: f64) -> Option<Span> {
+    let n = Vec2::new(-u.y, u.x);
+    linear_span(q.dot(&u), w.dot(&u), lo, hi)?.intersect(linear_span(
+        q.dot(&n),
+        w.dot(&n),
+        -half,
+        half,
+    )?)
+}
+
+/// The box, in a ring's frame (`x` along the heading), that holds every
+/// box of `ray_box_span` for rays of body-frame directions `dirs` from
+/// `s0` to `s1` about bodies of `radius`: `((lo, hi), half)` for
+/// [`box_span`], widened by a relative 1e-9 so that rounding in either
+/// frame never puts a ray's box outside it.
+pub fn rays_bounding_box(dirs: &[Vec2], s0: f64, s1: f64, radius: f64) -> ((f64, f64), f64) {
+    let r = radius * (1.0 + RAY_BOX_MARGIN);
+    let (mut lo, mut hi, mut half) = (f64::INFINITY, f64::NEG_INFINITY, 0.0f64);
+    for u in dirs {
+        let n = Vec2::new(-u.y, u.x);
+        for along in [s0 - r, s1 + r] {
+            for side in [-r, r] {
+                let c = u * along + n * side;
+                (lo, hi, half) = (lo.min(c.x), hi.max(c.x), half.max(c.y.abs()));
+            }
+        }
+    }
+    let pad = 1e-9 * (s1 + r);
+    ((lo - pad, hi + pad), half + pad)
+}
+
 /// Distance from `p` to the segment `[a, b]`.
 pub fn point_segment_distance(p: Vec2, a: Vec2, b: Vec2) -> f64 {
     let ab = b - a;
@@ -527,6 +562,47 @@ mod tests {
             }
         }
         assert!(met > 10_000, "only {met} lines met a capsule");
+    }
+
+    /// The ring's front box holds every front ray's box, whatever the
+    /// heading: on random lines and on lines grazing a ray box's corners
+    /// and sides (to within 1e-12), the front box is entered no later and
+    /// left no earlier, so gating the rays by it cannot change a prediction.
+    #[test]
+    fn the_front_box_holds_every_ray_box() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(21);
+        let (s0, s1, radius) = (0.085, 0.185, 0.085);
+        let dirs: Vec<Vec2> = (0..10)
+            .map(|k| crate::heading::unit((-67.5 + 15.0 * k as f64).to_radians()))
+            .collect();
+        let (along, half) = rays_bounding_box(&dirs, s0, s1, radius);
+        let r = radius * (1.0 + RAY_BOX_MARGIN);
+        let mut met = 0;
+        for k in 0..200_000 {
+            let rot = nalgebra::Rotation2::new(rng.random_range(-3.2..3.2));
+            let w = Vec2::new(rng.random_range(-0.6..0.6), rng.random_range(-0.6..0.6));
+            let ray = rot * dirs[rng.random_range(0..dirs.len())];
+            let q = if k % 2 == 0 {
+                Vec2::new(rng.random_range(-0.6..0.6), rng.random_range(-0.6..0.6))
+            } else {
+                // Through a corner of the ray's box, or along its side.
+                let n = Vec2::new(-ray.y, ray.x);
+                let end = if rng.random_bool(0.5) { s0 - r } else { s1 + r };
+                let side = if rng.random_bool(0.5) { r } else { -r };
+                let at = ray * end + n * side * (1.0 + rng.random_range(-1e-12..1e-12));
+                let w = if k % 4 == 1 { ray * w.norm() } else { w };
+                at - w * rng.random_range(0.1..100.0)
+            };
+            let Some(b) = ray_box_span(q, w, ray, s0, s1, radius) else {
+                continue;
+            };
+            met += 1;
+            let f = box_span(q, w, rot * Vec2::x(), along, half)
+                .unwrap_or_else(|| panic!("front box missed: q {q:?} w {w:?} ray {ray:?}"));
+            assert!(f.start <= b.start && f.end >= b.end, "{f:?} vs {b:?}");
+        }
+        assert!(met > 10_000, "only {met} lines met a ray box");
     }
 
     /// The entry gate never drops what the exact queries would find, and

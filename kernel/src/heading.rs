@@ -20,6 +20,7 @@
 //! the start), this is what keeps bodies apart without any stepping.
 
 use crate::geometry::Vec2;
+use smallvec::SmallVec;
 use std::f64::consts::{PI, TAU};
 
 /// A closed arc of headings `[lo, hi]` (radians, `hi - lo < 2 pi`).
@@ -310,26 +311,27 @@ impl ReferenceGrid {
     }
 
     /// The relative headings (radians, in grid order) left free by the
-    /// lit sensors `lit` (sensor indices).
-    pub fn free(&self, lit: &[usize]) -> Vec<f64> {
+    /// lit sensors `lit` (sensor indices). Lazy and allocation-free: the
+    /// ban is a few words on the stack (144 grid headings at 2.5 degrees),
+    /// and a manoeuvre reads the free headings once or twice.
+    pub fn free(&self, lit: impl IntoIterator<Item = usize>) -> impl Iterator<Item = f64> + '_ {
         let n = 2 * self.k as usize;
-        let mut banned = vec![0u64; n.div_ceil(64)];
-        for &i in lit {
+        let mut banned: SmallVec<[u64; 8]> = smallvec::smallvec![0u64; n.div_ceil(64)];
+        for i in lit {
             for (b, f) in banned.iter_mut().zip(&self.forbidden[i]) {
                 *b |= f;
             }
         }
         (0..n)
-            .filter(|&j| banned[j / 64] & 1 << (j % 64) == 0)
+            .filter(move |&j| banned[j / 64] & 1 << (j % 64) == 0)
             .map(|j| (j as i64 - self.k) as f64 * PI / self.k as f64)
-            .collect()
     }
 
     /// The reference's side-step choice: the free relative heading nearest
     /// the relative goal `goal`, the first in grid order on a tie.
-    pub fn nearest(free: &[f64], goal: f64) -> Option<f64> {
+    pub fn nearest(free: impl IntoIterator<Item = f64>, goal: f64) -> Option<f64> {
         let mut best: Option<(f64, f64)> = None;
-        for &h in free {
+        for h in free {
             let d = reference_wrap_pi(h - goal).abs();
             if best.is_none_or(|(bd, _)| d < bd - 1e-12) {
                 best = Some((d, h));

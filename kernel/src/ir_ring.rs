@@ -18,7 +18,9 @@
 //! `world::CONTACT_TOL` on the instant test absorbs that).
 
 use crate::config::Config;
-use crate::geometry::{point_segment_distance, wall_distance, Vec2, WALL_NORMALS};
+use crate::geometry::{
+    point_segment_distance, rays_bounding_box, wall_distance, Vec2, WALL_NORMALS,
+};
 use crate::heading::{unit, wrap};
 use crate::world::CONTACT_TOL;
 use nalgebra::Rotation2;
@@ -40,6 +42,10 @@ pub struct Ring {
     pub s1: f64,
     /// Radius of the bodies the rays meet.
     pub body: f64,
+    /// The box (heading frame) holding every front ray's box
+    /// (`geometry::rays_bounding_box`): a body that never enters it is
+    /// met by no front ray, whatever the heading.
+    pub front_box: ((f64, f64), f64),
 }
 
 /// What one ray sees: the distance from the sensor to the first thing on
@@ -50,6 +56,10 @@ pub struct Hit {
     pub distance: f64,
     pub robot: Option<usize>,
 }
+
+/// A reading: one hit per lit sensor, on the stack for the foot-bot's 24
+/// (a reading is taken at every manoeuvre, so it does not allocate).
+pub type Hits = smallvec::SmallVec<[Hit; 24]>;
 
 impl Ring {
     pub fn new(cfg: &Config) -> Self {
@@ -66,15 +76,22 @@ impl Ring {
                 }
             })
             .collect();
-        let front = (0..n).filter(|&k| angles[k].abs() < cone).collect();
-        let dirs = angles.iter().map(|&a| unit(a)).collect();
+        let front: Vec<usize> = (0..n).filter(|&k| angles[k].abs() < cone).collect();
+        let dirs: Vec<Vec2> = angles.iter().map(|&a| unit(a)).collect();
+        let (s0, s1, body) = (
+            cfg.robot_radius,
+            cfg.robot_radius + cfg.ir_range,
+            cfg.robot_radius,
+        );
+        let front_dirs: Vec<Vec2> = front.iter().map(|&k| dirs[k]).collect();
         Ring {
             angles,
             dirs,
+            front_box: rays_bounding_box(&front_dirs, s0, s1, body),
             front,
-            s0: cfg.robot_radius,
-            s1: cfg.robot_radius + cfg.ir_range,
-            body: cfg.robot_radius,
+            s0,
+            s1,
+            body,
         }
     }
 
@@ -153,9 +170,19 @@ impl Ring {
     /// bodies at `others` (`(id, centre)`, any order) and the walls: for each
     /// sensor the nearest hit, a robot winning a tie against a wall and the
     /// lower id winning a tie between robots.
-    pub fn read(&self, p: Vec2, h: f64, others: &[(usize, Vec2)], side: f64) -> Vec<Hit> {
-        let mut hits = Vec::with_capacity(self.angles.len());
-        let rot = Rotation2::new(h);
+    pub fn read(&self, p: Vec2, h: f64, others: &[(usize, Vec2)], side: f64) -> Hits {
+        self.read_turned(p, &Rotation2::new(h), others, side)
+    }
+
+    /// [`Ring::read`] for a robot turned by `rot` (`Rotation2::new(h)`).
+    pub fn read_turned(
+        &self,
+        p: Vec2,
+        rot: &Rotation2<f64>,
+        others: &[(usize, Vec2)],
+        side: f64,
+    ) -> Hits {
+        let mut hits = Hits::new();
         // A ray meets a wall only within `s1` of the centre (`ray_wall`):
         // the walls further away are left out, with a margin far above
         // rounding, so no reading changes.
@@ -168,7 +195,7 @@ impl Ring {
             }
         }
         for k in 0..self.angles.len() {
-            let u = self.dir(k, &rot);
+            let u = self.dir(k, rot);
             let mut best: Option<Hit> = None;
             let mut offer = |distance: f64, robot: Option<usize>| {
                 let better = match best {

@@ -24,7 +24,7 @@
 use crate::config::SensingModel;
 use crate::event_queue::{Event, EventKey};
 use crate::geometry::{
-    all_in_disc_span, angle_span, below_span, capsule_span, disc_contact, disc_span,
+    all_in_disc_span, angle_span, below_span, box_span, capsule_span, disc_contact, disc_span,
     entry_lower_bound, point_enters_disc, ray_box_span, ray_disc_half_width, ray_wall_half_width,
     turning_all_in_disc_span, wall_contact, wall_distance, Span, Vec2, WALL_NORMALS,
 };
@@ -106,9 +106,11 @@ fn earliest(times: impl Iterator<Item = Option<f64>>) -> Option<f64> {
 /// `None` also when that comes after `limit` (the caller's best so far).
 ///
 /// A ray's capsule lies inside the box about it (`ray_box_span`, no square
-/// root), so a ray whose box is entered after `limit`, or after the
-/// earliest ray found so far, is skipped without its capsule query: the
-/// answer is the same, bit for bit, whenever it is at most `limit`.
+/// root), and every front ray's box inside the ring's front box, so a pair
+/// whose front box is entered after `limit`, and then a ray whose box is
+/// entered after `limit` or after the earliest ray found so far, is
+/// skipped without its capsule query: the answer is the same, bit for bit,
+/// whenever it is at most `limit`.
 fn rays_meet_body(
     ring: &Ring,
     cues: Cues,
@@ -119,8 +121,12 @@ fn rays_meet_body(
 ) -> Option<f64> {
     let q = b.pos(t0) - a.pos(t0);
     let w = b.v - a.v;
-    disc_span(q, w, Vec2::zeros(), ring.reach())?;
-    let rot = nalgebra::Rotation2::new(a.heading_at(t0));
+    let rot = a.rotation_at(t0);
+    let (along, half) = ring.front_box;
+    let front = box_span(q, w, rot * Vec2::x(), along, half)?;
+    if (t0 + front.start).max(cues.now) > limit {
+        return None;
+    }
     let mut first = f64::INFINITY;
     for &k in &ring.front {
         let u = ring.dir(k, &rot);
@@ -184,7 +190,7 @@ fn rays_meet_wall(
                 return None;
             }
             // The rotation is the robot's, shared by its four walls.
-            let rot = rot.get_or_insert_with(|| nalgebra::Rotation2::new(r.heading));
+            let rot = rot.get_or_insert(r.rotation_at(r.t_ref));
             let reach = ring.front_extent(rot, -n_in);
             cues.when(r.t_ref, below_span(d, rate, reach)?)
         }
@@ -408,7 +414,7 @@ impl Sim<'_> {
                 // Arrived: every ground sensor on the nest.
                 let (c, nest_r) = (self.world.nest_c, self.world.nest_r);
                 let arrival = if let (false, [o]) = (ir, self.ground.as_slice()) {
-                    let p = r.p + nalgebra::Rotation2::new(r.heading) * o;
+                    let p = r.p + r.rotation_at(r.t_ref) * o;
                     point_enters_disc(p, v, c, nest_r).map(|dt| (r.t_ref + dt).max(now))
                 } else {
                     let span = if r.omega != 0.0 {
@@ -416,8 +422,9 @@ impl Sim<'_> {
                         let g = &self.ground;
                         turning_all_in_disc_span(r.p, g, r.heading, r.omega, c, nest_r, horizon)
                     } else {
-                        let rot = nalgebra::Rotation2::new(r.heading);
-                        let points: Vec<Vec2> = self.ground.iter().map(|o| r.p + rot * o).collect();
+                        let rot = r.rotation_at(r.t_ref);
+                        let points: smallvec::SmallVec<[Vec2; 8]> =
+                            self.ground.iter().map(|o| r.p + rot * o).collect();
                         all_in_disc_span(&points, v, c, nest_r)
                     };
                     span.and_then(|s| cues.when(r.t_ref, s))

@@ -58,7 +58,7 @@ pub fn rim_arrival(
         let to_centre = centre - p;
         r.p = p;
         r.seg_p0 = p;
-        r.heading = to_centre.y.atan2(to_centre.x);
+        r.set_turn(to_centre.y.atan2(to_centre.x), 0.0);
     }
     let policy: Box<dyn Policy> = PolicyKind::Frtm.build(&c, seed);
     let mut sink = NoTrace;

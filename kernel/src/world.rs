@@ -241,6 +241,11 @@ pub struct Robot {
     pub heading: f64,
     pub omega: f64,
     pub t_ref: f64,
+    /// `Rotation2::new(heading)` while `omega` is 0, kept by
+    /// [`Robot::set_turn`]: the predictor turns a neighbour's rays by it
+    /// for every pair it tests, and a sine and cosine there cost more than
+    /// the test.
+    rot: nalgebra::Rotation2<f64>,
     /// Bumped at every change of trajectory or state; predictions made by
     /// other robots about this one carry it and are stale when it differs.
     pub epoch: u64,
@@ -296,6 +301,39 @@ impl Robot {
     #[inline]
     pub fn heading_at(&self, t: f64) -> f64 {
         self.heading + self.omega * (t - self.t_ref)
+    }
+
+    /// Sets the heading at `t_ref` and the turning rate (and, for a robot
+    /// that does not turn, the heading's rotation).
+    #[inline]
+    pub fn set_turn(&mut self, heading: f64, omega: f64) {
+        self.heading = heading;
+        self.omega = omega;
+        if omega == 0.0 {
+            self.rot = nalgebra::Rotation2::new(heading);
+        }
+    }
+
+    /// The rotation by the trajectory's heading at `t`: the kept one when
+    /// the robot does not turn, bit for bit `Rotation2::new(heading_at(t))`.
+    #[inline]
+    pub fn rotation_at(&self, t: f64) -> nalgebra::Rotation2<f64> {
+        if self.omega == 0.0 {
+            debug_assert_eq!(self.rot, nalgebra::Rotation2::new(self.heading));
+            self.rot
+        } else {
+            nalgebra::Rotation2::new(self.heading_at(t))
+        }
+    }
+
+    /// The rotation by [`Robot::body_heading`] at `t`, bit for bit
+    /// `Rotation2::new(body_heading(t))`.
+    #[inline]
+    pub fn body_rotation_at(&self, t: f64) -> nalgebra::Rotation2<f64> {
+        match self.maneuver {
+            Maneuver::Steer { .. } => nalgebra::Rotation2::new(self.body_heading(t)),
+            _ => self.rotation_at(t),
+        }
     }
 
     /// Where the body (and its sensors) faces at `t`: the trajectory's
@@ -375,6 +413,7 @@ impl World {
                     heading,
                     omega: 0.0,
                     t_ref: 0.0,
+                    rot: nalgebra::Rotation2::new(heading),
                     epoch: 0,
                     since: 0.0,
                     last_turn: f64::NEG_INFINITY,
