@@ -488,19 +488,21 @@ impl Encounters {
     /// [`Encounters::sliding_s`] for an arrival by the gap it left through.
     pub fn own_gap_sliding_s(&self, standing: f64, trapped: f64, cycle: f64) -> f64 {
         if let Some(t) = &self.threading {
-            let a = t.at(standing).own_gap;
+            let a = t.at(standing).own_gap_with(trapped);
             return (1.0 - a.held) * a.extra_s;
         }
         self.per_own_gap_arrival(standing, trapped) * cycle
     }
 
     /// The chance that an arrival by the gap it left through is held at the
-    /// rim: never for the contact robot (its gap is open), the foot-bot's
-    /// from `threading` (its IR ring reacts to the gap's edges).
-    pub fn own_gap_held_share(&self, standing: f64) -> f64 {
+    /// rim, `trapped` robots being held in front of the crowd already:
+    /// never for the contact robot (its gap is open), the foot-bot's from
+    /// `threading` (its IR ring reacts to the gap's edges and to the held
+    /// robots in front of it).
+    pub fn own_gap_held_share(&self, standing: f64, trapped: f64) -> f64 {
         self.threading
             .as_ref()
-            .map_or(0.0, |t| t.at(standing).own_gap.held)
+            .map_or(0.0, |t| t.at(standing).own_gap_with(trapped).held)
     }
 
     /// The chance that an arrival landing `offset` metres along the rim
@@ -528,7 +530,7 @@ impl Encounters {
     /// lands in an open gap: the sliding share given no trap.
     pub fn per_own_gap_arrival(&self, standing: f64, trapped: f64) -> f64 {
         if let Some(t) = &self.threading {
-            let a = t.at(standing).own_gap;
+            let a = t.at(standing).own_gap_with(trapped);
             return (1.0 - a.held) * a.avoidances;
         }
         let crowd = self.rim_crowd(standing, trapped);

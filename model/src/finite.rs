@@ -333,7 +333,9 @@ pub fn run(cfg: &Config, policy: PolicyKind, setup: &Setup, stride: usize, seed:
                     let p = match (*congestion, own) {
                         (false, _) => 0.0,
                         (true, false) => enc.trapped_share(standing as f64, trapped.len() as f64),
-                        (true, true) => enc.own_gap_held_share(standing as f64),
+                        (true, true) => {
+                            enc.own_gap_held_share(standing as f64, trapped.len() as f64)
+                        }
                     };
                     // (No draw where nothing can trap: the contact robot's
                     // own-gap arrivals keep the stream as it was.)

@@ -424,7 +424,7 @@ fn integrate(
         // An arrival by its own gap is never trapped by the contact robot's
         // crowd; the foot-bot's is, less often (`threading`).
         let p_own = if opts.congestion {
-            enc.own_gap_held_share(standing)
+            enc.own_gap_held_share(standing, trapped)
         } else {
             0.0
         };

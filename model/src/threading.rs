@@ -20,6 +20,16 @@
 //! **held**, bouncing off the crowd until a neighbour leaves (the solver's
 //! trapped pool). For those that get in: the time beyond driving straight
 //! in, and the avoidances; for the held: avoidances per second.
+//!
+//! **The trapped in front.** Held robots do not go away: they bounce in
+//! front of the crowd until a neighbour leaves, and a robot coming back by
+//! the gap it left through meets them there (the uniform arrivals are held
+//! by the crowd itself already). So each own-gap arrival is also run with
+//! 1, 2, 4 and 8 of the chain's held arrivals standing where they were
+//! when their horizon ended (the latest that overlap nobody; fewer when
+//! the chain has held fewer, and a level with no more than the one below
+//! takes that one's arrival), and the solver reads the own-gap outcome at
+//! its trapped pool's size, by the mean number actually present.
 
 use crate::encounter::blocking_reach;
 use crate::geometry::arrival_depth;
@@ -43,6 +53,13 @@ const ARRIVALS: usize = 64;
 /// rim lets nobody in).
 const ATTEMPTS: usize = 8;
 const SEED: u64 = 0x7468_7265_6164;
+/// The own-gap arrivals' runs with trapped robots in front draw from a
+/// stream of their own, so the chain and its other arrivals are as they
+/// were without them.
+const TRAPPED_SEED: u64 = 0x0074_7261_7070_6564;
+/// How many held robots stand in front of the crowd in the own-gap
+/// arrivals' runs with trapped robots (level 0 is the plain own gap).
+pub const TRAPPED_LEVELS: [usize; 4] = [1, 2, 4, 8];
 
 /// What became of the arrivals of one kind at one crowd size.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -65,6 +82,41 @@ pub struct Outcome {
 pub struct AtCrowd {
     pub uniform: Outcome,
     pub own_gap: Outcome,
+    /// The own-gap arrivals with [`TRAPPED_LEVELS`] held robots in front
+    /// of the crowd: the mean number present, and what became of them.
+    pub own_gap_trapped: [(f64, Outcome); TRAPPED_LEVELS.len()],
+}
+
+impl Outcome {
+    fn mix(self, o: Outcome, w: f64) -> Outcome {
+        let m = |p: f64, q: f64| p * (1.0 - w) + q * w;
+        Outcome {
+            held: m(self.held, o.held),
+            extra_s: m(self.extra_s, o.extra_s),
+            avoidances: m(self.avoidances, o.avoidances),
+            held_rate: m(self.held_rate, o.held_rate),
+        }
+    }
+}
+
+impl AtCrowd {
+    /// The own-gap outcome with `trapped` held robots in front of the
+    /// crowd: linear in the number present between the levels run, the
+    /// last level's beyond it.
+    pub fn own_gap_with(&self, trapped: f64) -> Outcome {
+        let mut below = (0.0, self.own_gap);
+        for &(present, outcome) in &self.own_gap_trapped {
+            if present <= below.0 {
+                continue;
+            }
+            if trapped <= present {
+                let w = ((trapped - below.0) / (present - below.0)).max(0.0);
+                return below.1.mix(outcome, w);
+            }
+            below = (present, outcome);
+        }
+        below.1
+    }
 }
 
 /// The foot-bot's arrivals with 0 to `n_robots - 1` robots standing.
@@ -123,18 +175,14 @@ impl Threading {
         let i = (u.floor() as usize).min(last.saturating_sub(1));
         let (a, b) = (self.by_crowd[i], self.by_crowd[(i + 1).min(last)]);
         let w = u - i as f64;
-        let mix = |x: Outcome, y: Outcome| {
-            let m = |p: f64, q: f64| p * (1.0 - w) + q * w;
-            Outcome {
-                held: m(x.held, y.held),
-                extra_s: m(x.extra_s, y.extra_s),
-                avoidances: m(x.avoidances, y.avoidances),
-                held_rate: m(x.held_rate, y.held_rate),
-            }
-        };
+        let mut own_gap_trapped = a.own_gap_trapped;
+        for (x, y) in own_gap_trapped.iter_mut().zip(&b.own_gap_trapped) {
+            *x = (x.0 * (1.0 - w) + y.0 * w, x.1.mix(y.1, w));
+        }
         AtCrowd {
-            uniform: mix(a.uniform, b.uniform),
-            own_gap: mix(a.own_gap, b.own_gap),
+            uniform: a.uniform.mix(b.uniform, w),
+            own_gap: a.own_gap.mix(b.own_gap, w),
+            own_gap_trapped,
         }
     }
 }
@@ -179,12 +227,32 @@ fn within_own_gap(cfg: &Config, crowd: &[Vec2], left: Vec2, u: f64) -> f64 {
     home + previous + (next - previous) * u
 }
 
+/// Up to `k` of the `held` spots (latest first) that overlap neither the
+/// crowd nor each other: held robots standing in front of the crowd.
+fn in_front(cfg: &Config, crowd: &[Vec2], held: &[Vec2], k: usize) -> Vec<Vec2> {
+    let apart = 2.0 * cfg.robot_radius * (1.0 + 1e-6);
+    let mut chosen: Vec<Vec2> = Vec::with_capacity(k);
+    for &h in held.iter().rev() {
+        if chosen.len() == k {
+            break;
+        }
+        if crowd.iter().chain(&chosen).all(|c| (c - h).norm() > apart) {
+            chosen.push(h);
+        }
+    }
+    chosen
+}
+
 /// The chain at `standing + 1` robots: each step one leaves at random,
 /// so `standing` stand when the arrivals come; it comes back by its gap
-/// (measured, the crowd unchanged), then arrivals from uniform bearings
-/// until one gets in (measured, each), which stays where it stopped.
+/// (measured, the crowd unchanged, then again with held robots in front),
+/// then arrivals from uniform bearings until one gets in (measured, each),
+/// which stays where it stopped.
 fn at_crowd(cfg: &Config, standing: usize) -> AtCrowd {
     let mut rng = ChaCha8Rng::seed_from_u64(SEED ^ standing as u64);
+    let mut trapped_rng = ChaCha8Rng::seed_from_u64(TRAPPED_SEED ^ standing as u64);
+    let mut held: Vec<Vec2> = Vec::new();
+    let mut with_trapped: [(usize, Tally); TRAPPED_LEVELS.len()] = Default::default();
     let depth = arrival_depth(cfg);
     let ring = cfg.nest_radius - depth;
     let straight_s = (START + depth) / cfg.robot_speed;
@@ -200,8 +268,24 @@ fn at_crowd(cfg: &Config, standing: usize) -> AtCrowd {
         let left = crowd.swap_remove(rng.random_range(0..crowd.len()));
         if measured {
             let bearing = within_own_gap(cfg, &crowd, left, rng.random());
-            if let Some(a) = arrive(&crowd, bearing, rng.random()) {
-                own_gap.add(&a, straight_s);
+            let plain = arrive(&crowd, bearing, rng.random());
+            if let Some(a) = &plain {
+                own_gap.add(a, straight_s);
+            }
+            // A level with no more held robots in front than the one below
+            // is the same setting: it takes that arrival instead of a run.
+            let mut below: (Vec<Vec2>, Option<Arrival>) = (Vec::new(), plain);
+            for (&k, (present, tally)) in TRAPPED_LEVELS.iter().zip(&mut with_trapped) {
+                let front = in_front(cfg, &crowd, &held, k);
+                *present += front.len();
+                if front != below.0 {
+                    let scene: Vec<Vec2> = crowd.iter().chain(&front).copied().collect();
+                    let bearing = within_own_gap(cfg, &crowd, left, trapped_rng.random());
+                    below = (front, arrive(&scene, bearing, trapped_rng.random()));
+                }
+                if let Some(a) = &below.1 {
+                    tally.add(a, straight_s);
+                }
             }
         }
         let mut stays = left;
@@ -216,12 +300,15 @@ fn at_crowd(cfg: &Config, standing: usize) -> AtCrowd {
                 stays = a.at;
                 break;
             }
+            held.push(a.at);
         }
         crowd.push(stays);
     }
     AtCrowd {
         uniform: uniform.outcome(),
         own_gap: own_gap.outcome(),
+        own_gap_trapped: with_trapped
+            .map(|(present, tally)| (present as f64 / ARRIVALS as f64, tally.outcome())),
     }
 }
 
@@ -249,5 +336,14 @@ mod tests {
         // Its own gap is open: an arrival there is held less often.
         let own = t.at(10.0);
         assert!(own.own_gap.held < own.uniform.held, "{own:?}");
+        // Unless held robots stand in front of it: more of them hold more
+        // (the levels' mean presence grows, and 8 hold more than none).
+        let present: Vec<f64> = own.own_gap_trapped.iter().map(|l| l.0).collect();
+        assert!(present.windows(2).all(|w| w[0] <= w[1]), "{present:?}");
+        assert!(present[3] > 3.0, "{present:?}");
+        let (none, eight) = (own.own_gap_with(0.0), own.own_gap_with(present[3]));
+        assert_eq!(none, own.own_gap);
+        assert!(eight.held > none.held + 0.1, "{none:?} {eight:?}");
+        assert_eq!(own.own_gap_with(1e9), own.own_gap_trapped[3].1);
     }
 }
