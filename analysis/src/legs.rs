@@ -100,6 +100,12 @@ struct Tally {
     /// counted.
     item_s: [f64; LAYOUT_BINS],
     layout_s: f64,
+    /// Every delivery that entered the rim band (landed or not, whatever
+    /// its exit): how many, how many were held there over `HELD_S`, and
+    /// those held ones' seconds in the band.
+    band_deliveries: u64,
+    held: u64,
+    held_s: f64,
 }
 
 /// A departure that avoids within this long (s) of leaving counts as
@@ -139,6 +145,9 @@ impl Tally {
             *a += b;
         }
         self.layout_s += o.layout_s;
+        self.band_deliveries += o.band_deliveries;
+        self.held += o.held;
+        self.held_s += o.held_s;
         for (a, b) in self.landings.iter_mut().zip(&o.landings) {
             a.count += b.count;
             a.band_s += b.band_s;
@@ -338,6 +347,14 @@ impl LegSink {
                 }
             }
             State::Deposit if prev == State::Delivery => {
+                if let Some((t, _)) = trip.entry {
+                    let tally = &mut self.tally;
+                    tally.band_deliveries += 1;
+                    if s.t0 - t > HELD_S {
+                        tally.held += 1;
+                        tally.held_s += s.t0 - t;
+                    }
+                }
                 if let (Some(exit), Some((t, at))) = (trip.exit, trip.entry) {
                     let arc = rim * kernel::heading::wrap(at - exit).abs();
                     let bin = LANDING_BINS.iter().filter(|b| arc >= **b).count();
@@ -558,6 +575,7 @@ pub fn command(args: &LegsArgs) -> Result<(), CliError> {
     let laws = model::geometry::TravelLaws::new(&cfg);
     let items = model::harvest::Layout::new(&cfg, &laws, solution.feedback.traffic);
     print!("{}", report(&cfg, args, &total, &solution.rates));
+    print!("{}", held_report(&cfg, args, &total, &solution));
     print!("{}", avoidance_report(&cfg, &laws, &total, &solution));
     print!("{}", layout_report(&cfg, &total, &items));
     Ok(())
@@ -686,6 +704,23 @@ fn report(cfg: &Config, args: &LegsArgs, t: &Tally, rates: &model::solver::Rates
         rates.trap_s
     );
     out
+}
+
+/// The robots held at the rim: the kernel's deliveries that spent over
+/// `HELD_S` in the rim band (how many at a time: their seconds there over
+/// the runs' time; how long each) beside the model's trapped pool at its
+/// steady state (how many at a time, and each one's stay).
+fn held_report(cfg: &Config, args: &LegsArgs, t: &Tally, sol: &model::Solution) -> String {
+    let run_s = (args.runs as f64 * cfg.duration()).max(1e-12);
+    format!(
+        "held in the rim band over {HELD_S} s: kernel {} of {} deliveries, {:.1} s there on average, {:.2} robots at a time; model at its steady state {:.2} robots trapped at the rim, each for {:.1} s\n",
+        t.held,
+        t.band_deliveries,
+        t.held_s / t.held.max(1) as f64,
+        t.held_s / run_s,
+        sol.steady.trapped,
+        sol.rates.trap_s
+    )
 }
 
 /// Avoidances per trip: the kernel's by zone beside the model's by source
@@ -947,6 +982,9 @@ mod tests {
         assert_eq!(l[2].count, 1, "{l:?}");
         assert!((l[2].band_s - 25.0).abs() < 1e-9, "{}", l[2].band_s);
         assert_eq!((l[2].held, l[2].avoid), (1, 2));
+        let t = &sink.tally;
+        assert_eq!((t.band_deliveries, t.held), (1, 1));
+        assert!((t.held_s - 25.0).abs() < 1e-9, "{}", t.held_s);
     }
 
     #[test]
