@@ -576,7 +576,7 @@ pub fn command(args: &LegsArgs) -> Result<(), CliError> {
     let items = model::harvest::Layout::new(&cfg, &laws, solution.feedback.traffic);
     print!("{}", report(&cfg, args, &total, &solution.rates));
     print!("{}", held_report(&cfg, args, &total, &solution));
-    print!("{}", avoidance_report(&cfg, &laws, &total, &solution));
+    print!("{}", avoidance_report(&cfg, &total, &solution));
     print!("{}", layout_report(&cfg, &total, &items));
     Ok(())
 }
@@ -726,16 +726,11 @@ fn held_report(cfg: &Config, args: &LegsArgs, t: &Tally, sol: &model::Solution) 
 /// Avoidances per trip: the kernel's by zone beside the model's by source
 /// (`encounter`), at the model's steady state (`steady::Steady`): what
 /// m_v is made of.
-fn avoidance_report(
-    cfg: &Config,
-    laws: &model::geometry::TravelLaws,
-    t: &Tally,
-    sol: &model::Solution,
-) -> String {
+fn avoidance_report(cfg: &Config, t: &Tally, sol: &model::Solution) -> String {
     let trips = (t.trips_ok + t.trips_failed).max(1) as f64;
     let zone = |z: usize| (0..6).map(|s| t.avoid[s][z]).sum::<u64>() as f64 / trips;
     let (nest, band, outside) = (zone(0), zone(1), zone(2));
-    let sources = model_avoidances(cfg, laws, sol);
+    let sources = model_avoidances(cfg, sol);
     let mut out = format!(
         "avoidances per trip: kernel {:.2} (nest {nest:.2}, rim band {band:.2}, outside {outside:.2}); model at its steady state {:.2} (",
         nest + band + outside,
@@ -751,12 +746,8 @@ fn avoidance_report(
 
 /// The model's avoidances per trip at its steady state, by source: the
 /// terms of `Steady::avoidances` over the departures per second.
-fn model_avoidances(
-    cfg: &Config,
-    laws: &model::geometry::TravelLaws,
-    sol: &model::Solution,
-) -> [(&'static str, f64); 6] {
-    let enc = model::encounter::Encounters::new(cfg, laws);
+fn model_avoidances(cfg: &Config, sol: &model::Solution) -> [(&'static str, f64); 6] {
+    let enc = &sol.encounters;
     let st = &sol.steady;
     let d = st.departures.max(1e-12);
     let pairs = |m: f64| m * m * (1.0 - 1.0 / cfg.n_robots as f64);
@@ -867,10 +858,7 @@ mod tests {
             let laws = model::geometry::TravelLaws::new(&cfg);
             let sol = model::solve(&cfg, kernel::PolicyKind::Rtsm, model::Options::default());
             let enc = model::encounter::Encounters::new(&cfg, &laws);
-            let total: f64 = model_avoidances(&cfg, &laws, &sol)
-                .iter()
-                .map(|s| s.1)
-                .sum();
+            let total: f64 = model_avoidances(&cfg, &sol).iter().map(|s| s.1).sum();
             let rate = sol.steady.avoidances(&enc) / sol.steady.departures;
             assert!(
                 (total - rate).abs() <= 1e-9 * rate,

@@ -253,13 +253,7 @@ const RAY_BOX_MARGIN: f64 = 1e-7;
 #[inline]
 pub fn ray_box_span(q: Vec2, w: Vec2, u: Vec2, s0: f64, s1: f64, radius: f64) -> Option<Span> {
     let r = radius * (1.0 + RAY_BOX_MARGIN);
-    let n = Vec2::new(-u.y, u.x);
-    linear_span(q.dot(&u) - s0, w.dot(&u), -r, s1 - s0 + r)?.intersect(linear_span(
-        q.dot(&n),
-        w.dot(&n),
-        -r,
-        r,
-    )?)
+    box_span(q, w, u, (s0 - r, s1 + r), r)
 }
 
 /// When a point moving as `q + w t` is inside the box `{x : x.u in [lo, hi],

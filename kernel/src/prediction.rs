@@ -177,7 +177,6 @@ fn rays_meet_wall(
     watch: Watch,
     (w, side): (usize, f64),
     until: f64,
-    rot: &mut Option<nalgebra::Rotation2<f64>>,
 ) -> Option<f64> {
     let n_in = Vec2::from(WALL_NORMALS[w]);
     let d = wall_distance(w, side, r.p);
@@ -189,9 +188,7 @@ fn rays_meet_wall(
             if d > ring.s1 && rate >= 0.0 {
                 return None;
             }
-            // The rotation is the robot's, shared by its four walls.
-            let rot = rot.get_or_insert(r.rotation_at(r.t_ref));
-            let reach = ring.front_extent(rot, -n_in);
+            let reach = ring.front_extent(&r.rotation_at(r.t_ref), -n_in);
             cues.when(r.t_ref, below_span(d, rate, reach)?)
         }
         Watch::Sweep => {
@@ -304,12 +301,9 @@ impl Sim<'_> {
             if mine != Watch::Off {
                 let cues = self.cues();
                 let until = turn_end(r);
-                let mut rot = None;
                 for w in 0..4 {
                     let wall = (w, self.world.side);
-                    if let Some(t) =
-                        rays_meet_wall(&self.ring, cues, r, mine, wall, until, &mut rot)
-                    {
+                    if let Some(t) = rays_meet_wall(&self.ring, cues, r, mine, wall, until) {
                         best.offer(t.max(now), Event::RayWall { wall: w }, w as u64);
                     }
                 }

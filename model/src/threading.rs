@@ -228,7 +228,8 @@ fn within_own_gap(cfg: &Config, crowd: &[Vec2], left: Vec2, u: f64) -> f64 {
 }
 
 /// Up to `k` of the `held` spots (latest first) that overlap neither the
-/// crowd nor each other: held robots standing in front of the crowd.
+/// crowd nor each other: held robots standing in front of the crowd. The
+/// choice is greedy, so fewer robots are a prefix of more.
 fn in_front(cfg: &Config, crowd: &[Vec2], held: &[Vec2], k: usize) -> Vec<Vec2> {
     let apart = 2.0 * cfg.robot_radius * (1.0 + 1e-6);
     let mut chosen: Vec<Vec2> = Vec::with_capacity(k);
@@ -272,16 +273,19 @@ fn at_crowd(cfg: &Config, standing: usize) -> AtCrowd {
             if let Some(a) = &plain {
                 own_gap.add(a, straight_s);
             }
-            // A level with no more held robots in front than the one below
-            // is the same setting: it takes that arrival instead of a run.
-            let mut below: (Vec<Vec2>, Option<Arrival>) = (Vec::new(), plain);
+            // Each level stands the first k of the same held robots; a
+            // level with no more of them than the one below is the same
+            // setting and takes that arrival instead of a run.
+            let most = TRAPPED_LEVELS[TRAPPED_LEVELS.len() - 1];
+            let front = in_front(cfg, &crowd, &held, most);
+            let mut below: (usize, Option<Arrival>) = (0, plain);
             for (&k, (present, tally)) in TRAPPED_LEVELS.iter().zip(&mut with_trapped) {
-                let front = in_front(cfg, &crowd, &held, k);
-                *present += front.len();
-                if front != below.0 {
-                    let scene: Vec<Vec2> = crowd.iter().chain(&front).copied().collect();
+                let n = k.min(front.len());
+                *present += n;
+                if n != below.0 {
+                    let scene: Vec<Vec2> = crowd.iter().chain(&front[..n]).copied().collect();
                     let bearing = within_own_gap(cfg, &crowd, left, trapped_rng.random());
-                    below = (front, arrive(&scene, bearing, trapped_rng.random()));
+                    below = (n, arrive(&scene, bearing, trapped_rng.random()));
                 }
                 if let Some(a) = &below.1 {
                     tally.add(a, straight_s);
