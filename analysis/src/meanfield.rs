@@ -73,8 +73,13 @@ pub fn table(label: &str, c: &Comparison, solve_ms: f64) -> String {
         "{:<16}{:>14}{:>14}{:>14}{:>12}\n",
         "state", "mean-field", "in phase", "finite N", "target"
     );
+    out += "(judged: finite N, the model's prediction for N_T robots; mean-field: the rate equations, dephased; docs/model.md 13.4)\n";
     let row = |name: &str, key: &str, limit: f64, unit: &str| {
-        let (m, p, f) = (c.errors[key], c.errors_in_phase[key], c.errors_finite[key]);
+        let (m, p, f) = (
+            c.errors_mean_field[key],
+            c.errors_in_phase[key],
+            c.errors[key],
+        );
         format!(
             "{:<16}{:>10.3} {:<5}{:>8.3} {:<5}{:>8.3} {:<5}{:>8.2} {unit}\n",
             name,
@@ -96,7 +101,7 @@ pub fn table(label: &str, c: &Comparison, solve_ms: f64) -> String {
         targets::FOOD,
         "F_d (|F_model - F_sim| / F_d)",
     );
-    let (m, f) = (c.errors["F_relative"], c.errors_finite["F_relative"]);
+    let (m, f) = (c.errors_mean_field["F_relative"], c.errors["F_relative"]);
     out += &format!(
         "{:<16}{:>9.1} %{:>14}{:>9.1} %  (relative to F_sim; no target)\n",
         "  relative",
@@ -120,18 +125,18 @@ pub fn table(label: &str, c: &Comparison, solve_ms: f64) -> String {
         100.0 * targets::MEASURE
     );
     out += &format!(
-        "m_v   model {:.2}, finite N {:.2}, simulated {}; error {:.1} % {} (target {:.0} %)\n",
+        "m_v   model {:.2} (finite N; rate equations {:.2}), simulated {}; error {:.1} % {} (target {:.0} %)\n",
         c.m_v_final_model,
-        c.m_v_final_finite.mean,
+        c.m_v_final_mean_field,
         ci(&c.m_v_final_sim),
         100.0 * c.errors["m_v"],
         mark(judged.m_v),
         100.0 * targets::MEASURE
     );
     out += &format!(
-        "E_e   model {:.4}, finite N {:.4}, simulated {}; error {:.1} % / {:.4} absolute {} (target {:.0} %, or {} absolute where |E_e| < {})\n",
+        "E_e   model {:.4} (finite N; rate equations {:.4}), simulated {}; error {:.1} % / {:.4} absolute {} (target {:.0} %, or {} absolute where |E_e| < {})\n",
         c.E_e_model,
-        c.E_e_finite.mean,
+        c.E_e_mean_field,
         ci(&c.E_e_sim),
         100.0 * c.errors["E_e"],
         c.errors["E_e_abs"],
@@ -248,6 +253,9 @@ struct DesignCell {
     solve_ms: f64,
     errors: std::collections::BTreeMap<&'static str, f64>,
     verdict: Verdict,
+    /// The same errors and verdict for the deterministic rate equations.
+    errors_mean_field: std::collections::BTreeMap<&'static str, f64>,
+    verdict_mean_field: Verdict,
     V_f_model: f64,
     V_f_sim: model::validation::Estimate,
     E_e_model: f64,
@@ -318,6 +326,8 @@ fn design_command(
                 solve_ms: ms,
                 errors: c.errors.clone(),
                 verdict: targets::verdict(&c),
+                errors_mean_field: c.errors_mean_field.clone(),
+                verdict_mean_field: targets::verdict_mean_field(&c),
                 V_f_model: c.V_f_model,
                 V_f_sim: c.V_f_sim.clone(),
                 E_e_model: c.E_e_model,
@@ -492,16 +502,27 @@ fn design_table(
         );
     }
     let n = cells.len();
-    let count = |f: fn(&Verdict) -> bool| cells.iter().filter(|c| f(&c.verdict)).count();
-    out += &format!(
-        "cells meeting each target (of {n}): occupancy {}, F {}, V_f {}, E_e {}, m_v {}; all five {}\n",
-        count(|v| v.occupancy),
-        count(|v| v.F),
-        count(|v| v.V_f),
-        count(|v| v.E_e),
-        count(|v| v.m_v),
-        count(|v| v.all())
-    );
+    for (what, get) in [
+        (
+            "cells meeting each target",
+            (|c: &DesignCell| &c.verdict) as fn(&DesignCell) -> &Verdict,
+        ),
+        (
+            "  the rate equations instead (dephased curves, their E_e and m_v)",
+            |c: &DesignCell| &c.verdict_mean_field,
+        ),
+    ] {
+        let count = |f: fn(&Verdict) -> bool| cells.iter().filter(|c| f(get(c))).count();
+        out += &format!(
+            "{what} (of {n}): occupancy {}, F {}, V_f {}, E_e {}, m_v {}; all five {}\n",
+            count(|v| v.occupancy),
+            count(|v| v.F),
+            count(|v| v.V_f),
+            count(|v| v.E_e),
+            count(|v| v.m_v),
+            count(|v| v.all())
+        );
+    }
     let ms: Vec<f64> = cells.iter().map(|c| c.solve_ms).collect();
     if !ms.is_empty() {
         out += &format!(

@@ -45,18 +45,29 @@ impl Verdict {
     }
 }
 
-/// Judges the model's prediction (the dephased curves, the finite
-/// version's V_f, the equations' E_e and m_v; `Comparison::errors`).
+/// Judges the model's prediction: its finite version for N_T robots, whose
+/// mean curves, V_f, E_e and m_v over the sampled swarms are the model's
+/// ensemble means (`Comparison::errors`; docs/model.md §13.4).
 pub fn verdict(c: &Comparison) -> Verdict {
+    verdict_of(c, &c.errors)
+}
+
+/// The same verdict for the deterministic rate equations (the dephased
+/// curves and the equations' E_e and m_v; `Comparison::errors_mean_field`),
+/// reported beside it.
+pub fn verdict_mean_field(c: &Comparison) -> Verdict {
+    verdict_of(c, &c.errors_mean_field)
+}
+
+fn verdict_of(c: &Comparison, e: &std::collections::BTreeMap<&'static str, f64>) -> Verdict {
     let (worst_state, worst_state_error) =
         c.states
             .iter()
-            .map(|s| (*s, c.errors[s]))
+            .map(|s| (*s, e[s]))
             .fold(
                 ("", f64::NEG_INFINITY),
                 |a, b| if b.1 > a.1 { b } else { a },
             );
-    let e = &c.errors;
     let e_e = if c.E_e_sim.mean.abs() < E_E_SMALL {
         e["E_e_abs"] <= E_E_ABS
     } else {

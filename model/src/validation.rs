@@ -93,11 +93,19 @@ pub struct Comparison {
     pub V_f_model: f64,
     pub V_f_mean_field: f64,
     pub V_f_sim: Estimate,
+    /// Eqs. 10 and 11 as the model predicts them, like V_f from its finite
+    /// version (`E_e_finite`, `m_v_final_finite`); the rate equations' own
+    /// values are `E_e_mean_field` and `m_v_final_mean_field`.
     pub E_e_model: f64,
+    pub E_e_mean_field: f64,
     pub E_e_sim: Estimate,
     pub m_v_final_model: f64,
+    pub m_v_final_mean_field: f64,
     pub m_v_final_sim: Estimate,
-    /// Per state: time-averaged |model - sim mean| / N_T. "F": the
+    /// The errors of the model's prediction, its finite version for N_T
+    /// robots (`finite_mean`, `F_finite_mean`, `V_f_model`, `E_e_model`,
+    /// `m_v_final_model`; docs/model.md §13.4), which `targets::verdict`
+    /// judges. Per state: time-averaged |model - sim mean| / N_T. "F": the
     /// time-averaged |F_model - F_sim| / F_d after the first 120 s, in
     /// items, meaningful when F crosses zero (issue 16); "F_relative": the
     /// same divided by |F_sim| instead (issue 5's, only meaningful where F
@@ -105,6 +113,10 @@ pub struct Comparison {
     /// measures (eqs. 9 and 11); "E_e": the same for eq. 10 and "E_e_abs"
     /// its absolute difference (judged instead where |E_e| < 0.1).
     pub errors: BTreeMap<&'static str, f64>,
+    /// The same errors for the deterministic rate equations: their curves
+    /// averaged over the runs' clock spread (`model`, `F_model`,
+    /// `dephase`), their E_e and m_v, and the finite version's V_f.
+    pub errors_mean_field: BTreeMap<&'static str, f64>,
     /// The rate equations' own curves, one run's course with its clock at
     /// the mean (`model` is these averaged over the runs' clock spread
     /// `clock_sd_s`, `dephase`), and the same errors for them.
@@ -113,7 +125,7 @@ pub struct Comparison {
     pub clock_sd_s: Vec<f64>,
     pub errors_in_phase: BTreeMap<&'static str, f64>,
     /// The same rates for a swarm of N_T robots (`finite`), over
-    /// [`FINITE_SAMPLES`] sampled runs: mean curves and the same errors.
+    /// [`FINITE_SAMPLES`] sampled runs: mean curves (judged: `errors`).
     pub finite_mean: ByState,
     pub F_finite_mean: Vec<f64>,
     pub V_f_finite: Estimate,
@@ -125,7 +137,6 @@ pub struct Comparison {
     /// legs and the kernel's robot part ways (docs/model.md §13.5).
     pub mean_trip_sim: Estimate,
     pub trip_success_sim: Estimate,
-    pub errors_finite: BTreeMap<&'static str, f64>,
     pub rates: crate::solver::Rates,
     pub feedback: crate::solver::Feedback,
 }
@@ -341,13 +352,13 @@ pub fn compare_solution(
     let names: Vec<&'static str> = State::ALL.iter().map(|s| s.name()).collect();
     let mut model = ByState::new();
     let (mut mean, mut lo, mut hi) = (ByState::new(), ByState::new(), ByState::new());
-    let mut errors = BTreeMap::new();
+    let mut errors_mean_field = BTreeMap::new();
     let (mut model_in_phase, mut errors_in_phase) = (ByState::new(), BTreeMap::new());
     for s in State::ALL {
         let est = pointwise(&sims, |r| &r.occupancy[s.index()]);
         let sim: Vec<f64> = est.iter().map(|e| e.mean).collect();
         let m = solution.occupancy[s.index()].clone();
-        errors.insert(s.name(), occupancy_error(&m, &sim, n_total));
+        errors_mean_field.insert(s.name(), occupancy_error(&m, &sim, n_total));
         model.insert(s.name(), m);
         let m = solution.occupancy_in_phase[s.index()].clone();
         errors_in_phase.insert(s.name(), occupancy_error(&m, &sim, n_total));
@@ -358,7 +369,13 @@ pub fn compare_solution(
     }
     let food = pointwise(&sims, |r| &r.food);
     let (times, desired) = (&solution.times, cfg.desired_food);
-    insert_food_errors(&mut errors, times, &solution.food, &food, desired);
+    insert_food_errors(
+        &mut errors_mean_field,
+        times,
+        &solution.food,
+        &food,
+        desired,
+    );
     insert_food_errors(
         &mut errors_in_phase,
         times,
@@ -367,20 +384,20 @@ pub fn compare_solution(
         desired,
     );
     let mut finite_mean = ByState::new();
-    let mut errors_finite = BTreeMap::new();
+    let mut errors = BTreeMap::new();
     for s in State::ALL {
         let fin: Vec<f64> = pointwise(&finite, |r| &r.occupancy[s.index()])
             .iter()
             .map(|e| e.mean)
             .collect();
-        errors_finite.insert(s.name(), occupancy_error(&fin, &mean[s.name()], n_total));
+        errors.insert(s.name(), occupancy_error(&fin, &mean[s.name()], n_total));
         finite_mean.insert(s.name(), fin);
     }
     let finite_food: Vec<f64> = pointwise(&finite, |r| &r.food)
         .iter()
         .map(|e| e.mean)
         .collect();
-    insert_food_errors(&mut errors_finite, times, &finite_food, &food, desired);
+    insert_food_errors(&mut errors, times, &finite_food, &food, desired);
     let m_v = pointwise(&sims, |r| &r.m_v);
     let per_run =
         |get: fn(&RunCurves) -> f64| Estimate::of(&sims.iter().map(get).collect::<Vec<_>>());
@@ -390,16 +407,16 @@ pub fn compare_solution(
     let e_e_finite = Estimate::of(&finite.iter().map(|r| r.e_e).collect::<Vec<_>>());
     let (v_f_sim, e_e_sim) = (per_run(|r| r.v_f), per_run(|r| r.e_e));
     let m_v_sim = per_run(|r| r.m_v_final);
-    // The model's measures: V_f from its finite version (a fluctuation
-    // measure, docs/model.md §13.4), E_e and m_v from the equations.
+    // The equations' measures: V_f from the finite version (a fluctuation
+    // measure, which mean equations do not carry; docs/model.md §13.4).
     insert_measure_errors(
-        &mut errors,
+        &mut errors_mean_field,
         (v_f_finite.mean, v_f_sim.mean),
         (solution.e_e, e_e_sim.mean),
         (solution.m_v_final, m_v_sim.mean),
     );
     insert_measure_errors(
-        &mut errors_finite,
+        &mut errors,
         (v_f_finite.mean, v_f_sim.mean),
         (e_e_finite.mean, e_e_sim.mean),
         (m_v_finite.mean, m_v_sim.mean),
@@ -423,12 +440,15 @@ pub fn compare_solution(
         V_f_model: v_f_finite.mean,
         V_f_mean_field: solution.v_f,
         V_f_sim: v_f_sim,
-        E_e_model: solution.e_e,
+        E_e_model: e_e_finite.mean,
+        E_e_mean_field: solution.e_e,
         E_e_sim: e_e_sim,
         E_e_finite: e_e_finite,
-        m_v_final_model: solution.m_v_final,
+        m_v_final_model: m_v_finite.mean,
+        m_v_final_mean_field: solution.m_v_final,
         m_v_final_sim: m_v_sim,
         errors,
+        errors_mean_field,
         model_in_phase,
         F_model_in_phase: solution.food_in_phase.clone(),
         clock_sd_s: solution.clock_sd.clone(),
@@ -439,7 +459,6 @@ pub fn compare_solution(
         m_v_final_finite: m_v_finite,
         mean_trip_sim: per_run(|r| r.mean_trip),
         trip_success_sim: per_run(|r| r.trip_success),
-        errors_finite,
         rates: solution.rates.clone(),
         feedback: solution.feedback,
     };

@@ -18,11 +18,12 @@
 //!
 //! The issue's criteria are occupancy error <= 0.10 N_T in every state, F
 //! error <= 15 %, V_f inside the widened 99 % interval, and both signs.
-//! They are judged on the model's prediction of the ensemble mean
-//! ("mean-field": the rate equations' curves averaged over the runs' clock
-//! spread, `model::dephase`). Two more versions are checked where they
-//! explain it: the rate equations' own curves ("in phase", one run's
-//! course) and the same rates sampled for 15 robots ("finite").
+//! They are judged on both of the model's accounts of the ensemble mean:
+//! the rate equations' curves averaged over the runs' clock spread
+//! ("mean-field", `model::dephase`) and the same rates sampled for 15
+//! robots ("finite", the model's prediction since issue 16: V_f and the
+//! m_v sign are its). The rate equations' own curves ("in phase", one
+//! run's course) are checked where they explain the dephasing.
 //! The tests below assert every criterion in every cell.
 
 use kernel::{Config, PolicyKind};
@@ -89,9 +90,9 @@ fn occupancy_errors(which: &'static str) -> Vec<(Key, f64)> {
     let mut out = Vec::new();
     for c in cells() {
         let errors = match which {
-            "mean-field" => &c.comparison.errors,
+            "mean-field" => &c.comparison.errors_mean_field,
             "in phase" => &c.comparison.errors_in_phase,
-            _ => &c.comparison.errors_finite,
+            _ => &c.comparison.errors,
         };
         for state in STATES {
             out.push(((c.fixture, c.policy.name(), which, state), errors[state]));
@@ -119,9 +120,9 @@ fn finite_swarm_occupancy_within_threshold() {
 fn food_within_fifteen_percent_after_two_minutes() {
     for c in cells() {
         for (which, errors) in [
-            ("mean-field", &c.comparison.errors),
+            ("mean-field", &c.comparison.errors_mean_field),
             ("in phase", &c.comparison.errors_in_phase),
-            ("finite", &c.comparison.errors_finite),
+            ("finite", &c.comparison.errors),
         ] {
             let e = errors["F_relative"];
             assert!(
@@ -150,7 +151,7 @@ fn dephasing_explains_the_in_phase_error() {
         for state in ["wait", "search"] {
             let (phase, mean) = (
                 c.comparison.errors_in_phase[state],
-                c.comparison.errors[state],
+                c.comparison.errors_mean_field[state],
             );
             assert!(
                 mean <= phase + DEPHASING_SLACK,

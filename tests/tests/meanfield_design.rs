@@ -20,7 +20,8 @@
 //! §13.5): issue 16's targets on every cell, each its own test, judged by
 //! `model::targets::verdict` on 100 simulated runs per cell (seeds
 //! 1..=100, cut from the issue's 200 to keep the suite to a few minutes)
-//! and 1000 samples of the model's finite version. Run them with
+//! against the model's prediction, the mean of 1000 samples of its
+//! finite version (docs/model.md §13.4). Run them with
 //! `cargo test --release -p swarm-tests --test meanfield_design -- --ignored --nocapture`;
 //! each prints how many cells meet its target and fails on any that does
 //! not. Statistics: occupancy, time-averaged |model - ensemble mean| / N_T
