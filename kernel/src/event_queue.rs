@@ -184,32 +184,41 @@ impl PartialOrd for EventKey {
 }
 
 impl EventKey {
-    /// The key as integers that compare as the key does: the time's bits
-    /// in `f64::total_cmp` order, then rank, actor, partner and slot packed
-    /// below one another. The calendar's heap compares these (two integer
-    /// comparisons instead of a float and four fields).
-    fn packed(&self) -> (u64, u128) {
+    /// The key but its slot as integers that compare as the key does: the
+    /// time's bits in `f64::total_cmp` order, then rank, actor and partner
+    /// packed below one another (`ID_BITS` each). The calendar's heap
+    /// compares these, then the slot it stores beside them (two or three
+    /// integer comparisons instead of a float and four fields).
+    fn packed(&self) -> (u64, u64) {
         let b = self.t.to_bits();
         let time = if b >> 63 == 1 { !b } else { b | 1 << 63 };
-        let id = |x: usize| x as u32 as u128;
-        let tail = (self.rank as u128) << 96
-            | id(self.actor) << 64
-            | id(self.partner) << 32
-            | id(self.slot);
+        debug_assert!(self.rank < 1 << (64 - 2 * ID_BITS));
+        debug_assert!(self.actor < 1 << ID_BITS && self.partner < 1 << ID_BITS);
+        let id = |x: usize| x as u64 & ((1 << ID_BITS) - 1);
+        let tail =
+            (self.rank as u64) << (2 * ID_BITS) | id(self.actor) << ID_BITS | id(self.partner);
         (time, tail)
     }
 }
 
+/// Bits of an actor or partner id in a packed key: a robot, a wall, an
+/// item slot. Config validation keeps robots and items far below 2^29
+/// (10^6 and 10^7), and 29 + 29 leave 6 bits for the rank.
+const ID_BITS: u32 = 29;
+
 /// One pending event per slot, ordered by [`EventKey`].
 pub struct Calendar {
-    queue: IndexedHeap<(u64, u128)>,
-    pending: Vec<Option<(EventKey, Event)>>,
+    queue: IndexedHeap<(u64, u64)>,
+    /// Each slot's event and its time (its key follows from them and the
+    /// slot: half the bytes of keeping the key too).
+    pending: Vec<Option<(f64, Event)>>,
 }
 
 impl Calendar {
     pub fn new(slots: usize) -> Self {
-        // The heap refuses 2^32 - 1 slots or more, so every id fits the
-        // 32 bits `EventKey::packed` gives it.
+        // Slot ids (robots, then the global clocks) must fit the bits
+        // `EventKey::packed` gives an actor.
+        assert!(slots < 1 << ID_BITS, "too many calendar slots");
         Self {
             queue: IndexedHeap::new(slots),
             pending: vec![None; slots],
@@ -220,7 +229,7 @@ impl Calendar {
     pub fn schedule(&mut self, slot: usize, t: f64, event: Event) {
         debug_assert!(t.is_finite(), "event time must be finite");
         let key = EventKey::of(t, &event, slot);
-        self.pending[slot] = Some((key, event));
+        self.pending[slot] = Some((t, event));
         self.queue.set(slot, key.packed());
     }
 
@@ -233,13 +242,13 @@ impl Calendar {
     /// The earliest event, removed from the calendar.
     pub fn pop(&mut self) -> Option<(EventKey, Event)> {
         let (slot, _) = self.queue.pop()?;
-        let pending = self.pending[slot].take();
-        Some(pending.expect("queued slot has an event"))
+        let (t, event) = self.pending[slot].take().expect("queued slot has an event");
+        Some((EventKey::of(t, &event, slot), event))
     }
 
     /// What `slot` has pending.
     pub fn pending(&self, slot: usize) -> Option<(f64, Event)> {
-        self.pending[slot].map(|(key, ev)| (key.t, ev))
+        self.pending[slot]
     }
 }
 
@@ -286,7 +295,8 @@ mod tests {
         }
         for a in &keys {
             for b in &keys {
-                assert_eq!(a.cmp(b), a.packed().cmp(&b.packed()), "{a:?} {b:?}");
+                let packed = |k: &EventKey| (k.packed(), k.slot as u32);
+                assert_eq!(a.cmp(b), packed(a).cmp(&packed(b)), "{a:?} {b:?}");
             }
         }
     }

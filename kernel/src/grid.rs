@@ -72,6 +72,10 @@ pub struct Grid {
     food_head: Vec<u32>,
     food_next: Vec<u32>,
     robot_cell: Vec<u32>,
+    /// Each robot's index in its cell's members: `set_motion` writes a
+    /// robot's copy at every change of motion, and a nest cell can hold a
+    /// dozen robots.
+    robot_at: Vec<u32>,
     food_cell: Vec<u32>,
 }
 
@@ -111,6 +115,7 @@ impl Grid {
             food_head: vec![NO_SLOT; k * k],
             food_next: vec![NO_SLOT; n_food],
             robot_cell: vec![0; n_robots],
+            robot_at: vec![0; n_robots],
             food_cell: vec![0; n_food],
         }
     }
@@ -146,12 +151,17 @@ impl Grid {
     pub fn insert_robot(&mut self, i: usize, cell: u32, (p, v, t_ref): (Vec2, Vec2, f64)) {
         self.robot_cell[i] = cell;
         let id = i as u32;
-        self.robots[cell as usize].push(Member { id, p, v, t_ref });
+        let members = &mut self.robots[cell as usize];
+        self.robot_at[i] = members.len() as u32;
+        members.push(Member { id, p, v, t_ref });
     }
 
     pub fn move_robot(&mut self, i: usize, to: u32) {
         let (cell, at) = self.place_of(i);
         let m = self.robots[cell].swap_remove(at);
+        if let Some(moved) = self.robots[cell].get(at) {
+            self.robot_at[moved.id as usize] = at as u32;
+        }
         if self.robots[cell].is_empty() {
             // Free an empty cell's buffer: over a long run robots visit
             // most cells, and kept buffers would grow memory with them.
@@ -173,11 +183,11 @@ impl Grid {
         &self.robots[cell][at]
     }
 
-    /// Robot `i`'s cell and its index there (a cell holds a handful).
+    /// Robot `i`'s cell and its index there.
     fn place_of(&self, i: usize) -> (usize, usize) {
-        let cell = self.robot_cell[i] as usize;
-        let at = self.robots[cell].iter().position(|m| m.id == i as u32);
-        (cell, at.expect("member of its cell"))
+        let (cell, at) = (self.robot_cell[i] as usize, self.robot_at[i] as usize);
+        debug_assert_eq!(self.robots[cell][at].id, i as u32, "member of its cell");
+        (cell, at)
     }
 
     pub fn insert_food(&mut self, slot: usize, cell: u32) {
@@ -353,6 +363,33 @@ mod tests {
         assert_eq!(left(&mut g, 0), vec![1]);
         assert_eq!(left(&mut g, 1), Vec::<usize>::new());
         assert_eq!(g.food_in(15).count(), 4);
+    }
+
+    /// Every robot's kept index finds it in its cell after any sequence of
+    /// moves (a swap-remove moves the cell's last member into the gap).
+    #[test]
+    fn each_robot_is_found_at_its_index() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let n = 40;
+        let mut g = Grid::new(4.0, 4, n, 0, 1.0);
+        for i in 0..n {
+            let still = (Vec2::new(i as f64, 0.0), Vec2::zeros(), 0.0);
+            g.insert_robot(i, rng.random_range(0..16), still);
+        }
+        for _ in 0..5_000 {
+            let i = rng.random_range(0..n);
+            g.move_robot(i, rng.random_range(0..16));
+            let (p, v) = (Vec2::new(rng.random(), rng.random()), Vec2::zeros());
+            g.set_motion(i, p, v, 1.0);
+            for j in 0..n {
+                let m = g.member(j);
+                assert_eq!(m.id as usize, j);
+            }
+            assert_eq!(g.member(i).p, p);
+        }
+        let total: usize = (0..16).map(|c| g.robots[c].len()).sum();
+        assert_eq!(total, n);
     }
 
     /// Cells smaller than the camera's range: food queries widen to as

@@ -15,9 +15,11 @@
 //! place with one sift, instead of moving the last leaf to the root,
 //! sifting it down, and sifting the new key up again.
 //!
-//! The order is the keys' `Ord`, which must be total (the calendar's keys
-//! end with the slot, so no two are equal): the heap's shape then never
-//! shows in what it pops.
+//! The order is the keys' `Ord`, then the slot: every node differs in its
+//! slot, so the order is total and the heap's shape never shows in what it
+//! pops. (The calendar's key leaves the slot out for that reason: a node
+//! of a 64-bit time, a 64-bit tail and the slot is 24 bytes, so a node's
+//! four children take a cache line and a half.)
 
 /// Children per node.
 const ARITY: usize = 4;
@@ -59,9 +61,9 @@ impl<K: Ord + Copy> IndexedHeap<K> {
             }
             at => {
                 let at = at as usize;
-                let old = self.nodes[at].0;
+                let old = self.nodes[at];
                 self.nodes[at].0 = key;
-                if key < old {
+                if self.nodes[at] < old {
                     self.sift_up(at);
                 } else {
                     self.sift_down(at);
@@ -121,7 +123,7 @@ impl<K: Ord + Copy> IndexedHeap<K> {
         self.pos[slot as usize] = ABSENT;
         if at < self.nodes.len() {
             self.pos[self.nodes[at].1 as usize] = at as u32;
-            if self.nodes[at].0 < key {
+            if self.nodes[at] < (key, slot) {
                 self.sift_up(at);
             } else {
                 self.sift_down(at);
@@ -134,7 +136,7 @@ impl<K: Ord + Copy> IndexedHeap<K> {
         let node = self.nodes[at];
         while at > 0 {
             let parent = (at - 1) / ARITY;
-            if self.nodes[parent].0 <= node.0 {
+            if self.nodes[parent] <= node {
                 break;
             }
             self.place(at, self.nodes[parent]);
@@ -154,11 +156,11 @@ impl<K: Ord + Copy> IndexedHeap<K> {
             let last = (first + ARITY).min(n);
             let mut least = first;
             for c in first + 1..last {
-                if self.nodes[c].0 < self.nodes[least].0 {
+                if self.nodes[c] < self.nodes[least] {
                     least = c;
                 }
             }
-            if node.0 <= self.nodes[least].0 {
+            if node <= self.nodes[least] {
                 break;
             }
             self.place(at, self.nodes[least]);
