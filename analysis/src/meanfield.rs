@@ -253,6 +253,7 @@ struct DesignCell {
     solve_ms: f64,
     errors: std::collections::BTreeMap<&'static str, f64>,
     verdict: Verdict,
+    bias: std::collections::BTreeMap<&'static str, f64>,
     /// The same errors and verdict for the deterministic rate equations.
     errors_mean_field: std::collections::BTreeMap<&'static str, f64>,
     verdict_mean_field: Verdict,
@@ -326,6 +327,7 @@ fn design_command(
                 solve_ms: ms,
                 errors: c.errors.clone(),
                 verdict: targets::verdict(&c),
+                bias: c.bias.clone(),
                 errors_mean_field: c.errors_mean_field.clone(),
                 verdict_mean_field: targets::verdict_mean_field(&c),
                 V_f_model: c.V_f_model,

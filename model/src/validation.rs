@@ -113,6 +113,11 @@ pub struct Comparison {
     /// measures (eqs. 9 and 11); "E_e": the same for eq. 10 and "E_e_abs"
     /// its absolute difference (judged instead where |E_e| < 0.1).
     pub errors: BTreeMap<&'static str, f64>,
+    /// Which way the prediction errs: per state the time-averaged
+    /// (model - sim mean) / N_T, and "F" the same after 120 s over F_d
+    /// (signed `errors`, for reading which state the model over- or
+    /// under-fills).
+    pub bias: BTreeMap<&'static str, f64>,
     /// The same errors for the deterministic rate equations: their curves
     /// averaged over the runs' clock spread (`model`, `F_model`,
     /// `dephase`), their E_e and m_v, and the finite version's V_f.
@@ -239,6 +244,12 @@ fn pointwise(runs: &[RunCurves], get: impl Fn(&RunCurves) -> &Vec<f64>) -> Vec<E
 pub fn occupancy_error(curve: &[f64], mean: &[f64], n_total: f64) -> f64 {
     let sum: f64 = curve.iter().zip(mean).map(|(a, b)| (a - b).abs()).sum();
     sum / curve.len().max(1) as f64 / n_total
+}
+
+/// The time average of (curve - mean) / scale.
+fn mean_difference(curve: &[f64], mean: &[f64], scale: f64) -> f64 {
+    let sum: f64 = curve.iter().zip(mean).map(|(a, b)| a - b).sum();
+    sum / curve.len().max(1) as f64 / scale
 }
 
 /// Time-averaged |model - sim| / scale(sim) of F after [`F_ERROR_FROM`].
@@ -384,13 +395,14 @@ pub fn compare_solution(
         desired,
     );
     let mut finite_mean = ByState::new();
-    let mut errors = BTreeMap::new();
+    let (mut errors, mut bias) = (BTreeMap::new(), BTreeMap::new());
     for s in State::ALL {
         let fin: Vec<f64> = pointwise(&finite, |r| &r.occupancy[s.index()])
             .iter()
             .map(|e| e.mean)
             .collect();
         errors.insert(s.name(), occupancy_error(&fin, &mean[s.name()], n_total));
+        bias.insert(s.name(), mean_difference(&fin, &mean[s.name()], n_total));
         finite_mean.insert(s.name(), fin);
     }
     let finite_food: Vec<f64> = pointwise(&finite, |r| &r.food)
@@ -398,6 +410,15 @@ pub fn compare_solution(
         .map(|e| e.mean)
         .collect();
     insert_food_errors(&mut errors, times, &finite_food, &food, desired);
+    let late = times
+        .iter()
+        .position(|t| *t > F_ERROR_FROM)
+        .unwrap_or(times.len());
+    let food_mean: Vec<f64> = food.iter().map(|e| e.mean).collect();
+    bias.insert(
+        "F",
+        mean_difference(&finite_food[late..], &food_mean[late..], desired),
+    );
     let m_v = pointwise(&sims, |r| &r.m_v);
     let per_run =
         |get: fn(&RunCurves) -> f64| Estimate::of(&sims.iter().map(get).collect::<Vec<_>>());
@@ -448,6 +469,7 @@ pub fn compare_solution(
         m_v_final_mean_field: solution.m_v_final,
         m_v_final_sim: m_v_sim,
         errors,
+        bias,
         errors_mean_field,
         model_in_phase,
         F_model_in_phase: solution.food_in_phase.clone(),
