@@ -504,18 +504,9 @@ fn design_table(
         );
     }
     let n = cells.len();
-    for (what, get) in [
-        (
-            "cells meeting each target",
-            (|c: &DesignCell| &c.verdict) as fn(&DesignCell) -> &Verdict,
-        ),
-        (
-            "  the rate equations instead (dephased curves, their E_e and m_v)",
-            |c: &DesignCell| &c.verdict_mean_field,
-        ),
-    ] {
-        let count = |f: fn(&Verdict) -> bool| cells.iter().filter(|c| f(get(c))).count();
-        out += &format!(
+    let counts = |what: &str, verdicts: Vec<&Verdict>| {
+        let count = |f: fn(&Verdict) -> bool| verdicts.iter().filter(|v| f(v)).count();
+        format!(
             "{what} (of {n}): occupancy {}, F {}, V_f {}, E_e {}, m_v {}; all five {}\n",
             count(|v| v.occupancy),
             count(|v| v.F),
@@ -523,8 +514,16 @@ fn design_table(
             count(|v| v.E_e),
             count(|v| v.m_v),
             count(|v| v.all())
-        );
-    }
+        )
+    };
+    out += &counts(
+        "cells meeting each target",
+        cells.iter().map(|c| &c.verdict).collect(),
+    );
+    out += &counts(
+        "  the rate equations instead (dephased curves, their E_e and m_v)",
+        cells.iter().map(|c| &c.verdict_mean_field).collect(),
+    );
     let ms: Vec<f64> = cells.iter().map(|c| c.solve_ms).collect();
     if !ms.is_empty() {
         out += &format!(

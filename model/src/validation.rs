@@ -252,15 +252,25 @@ fn mean_difference(curve: &[f64], mean: &[f64], scale: f64) -> f64 {
     sum / curve.len().max(1) as f64 / scale
 }
 
-/// Time-averaged |model - sim| / scale(sim) of F after [`F_ERROR_FROM`].
-fn late_error(times: &[f64], model: &[f64], sim: &[Estimate], scale: impl Fn(f64) -> f64) -> f64 {
+/// The time average after [`F_ERROR_FROM`] of `point(model, sim mean)`.
+fn late_mean(
+    times: &[f64],
+    model: &[f64],
+    sim: &[Estimate],
+    point: impl Fn(f64, f64) -> f64,
+) -> f64 {
     let late: Vec<f64> = times
         .iter()
         .zip(model.iter().zip(sim))
         .filter(|(t, _)| **t > F_ERROR_FROM)
-        .map(|(_, (m, e))| (m - e.mean).abs() / scale(e.mean))
+        .map(|(_, (m, e))| point(*m, e.mean))
         .collect();
     late.iter().sum::<f64>() / late.len().max(1) as f64
+}
+
+/// Time-averaged |model - sim| / scale(sim) of F after [`F_ERROR_FROM`].
+fn late_error(times: &[f64], model: &[f64], sim: &[Estimate], scale: impl Fn(f64) -> f64) -> f64 {
+    late_mean(times, model, sim, |m, s| (m - s).abs() / scale(s))
 }
 
 /// Both F errors of a curve (see [`Comparison::errors`]).
@@ -410,15 +420,8 @@ pub fn compare_solution(
         .map(|e| e.mean)
         .collect();
     insert_food_errors(&mut errors, times, &finite_food, &food, desired);
-    let late = times
-        .iter()
-        .position(|t| *t > F_ERROR_FROM)
-        .unwrap_or(times.len());
-    let food_mean: Vec<f64> = food.iter().map(|e| e.mean).collect();
-    bias.insert(
-        "F",
-        mean_difference(&finite_food[late..], &food_mean[late..], desired),
-    );
+    let f_bias = late_mean(times, &finite_food, &food, |m, s| (m - s) / desired);
+    bias.insert("F", f_bias);
     let m_v = pointwise(&sims, |r| &r.m_v);
     let per_run =
         |get: fn(&RunCurves) -> f64| Estimate::of(&sims.iter().map(get).collect::<Vec<_>>());
