@@ -14,9 +14,12 @@
 //! often a departure from the rim avoids within 3 s of leaving, by whether
 //! its first drive points outwards or inwards; and the search by phase
 //! (in the nest and its band, on the outward leg, after the first wall:
-//! the wall's slab crossing is exact too), with the sightings in each and
-//! the items lost to another robot during Capture. Beside
-//! it, the mean-field model's trip (its mean legs) and sighting rates. This is the
+//! the wall's slab crossing is exact too), with the sightings in each; and
+//! the items lost during Capture, split into those another robot took (a
+//! `Lost` at its `Grab`) and the rest, with the races by how the capture
+//! began (in view at the trip's start or sighted while searching) and
+//! where, and who won. Beside it, the mean-field model's trip (its mean
+//! legs), sighting rates and losses (`model::competition`). This is the
 //! decomposition the model's legs are derived against (docs/model.md
 //! §13.6).
 
@@ -91,9 +94,14 @@ struct Tally {
     search_s: [f64; 3],
     sightings: [u64; 3],
     after_wall_at_wall_s: f64,
-    /// Items lost to another robot during Capture, and ended trips by
-    /// [whether a loss happened][delivered].
+    /// Items lost during Capture (taken by another robot, or out of
+    /// camera range), of them taken (a `Lost` at another robot's `Grab` of
+    /// the item), and ended trips by [whether a loss happened][delivered].
     lost: u64,
+    lost_taken: u64,
+    /// The races (`Race`): captures begun, and captures lost to another
+    /// robot, by how they began.
+    races: Races,
     trips_by_loss: [[u64; 2]; 2],
     /// Item-seconds by distance bin (`Annuli`) over the whole mission
     /// (the model's layout is the mission's average), and the seconds
@@ -141,6 +149,8 @@ impl Tally {
         }
         self.after_wall_at_wall_s += o.after_wall_at_wall_s;
         self.lost += o.lost;
+        self.lost_taken += o.lost_taken;
+        self.races.add(&o.races);
         for (a, b) in self.item_s.iter_mut().zip(&o.item_s) {
             *a += b;
         }
@@ -279,6 +289,49 @@ fn bearing(centre: [f64; 2], p0: [f64; 2], v: [f64; 2], t: f64) -> f64 {
 }
 
 /// A trace sink that keeps the tally, not the records.
+/// How a capture began: `at_start` if its item was in view as the trip
+/// began (within `AT_START_S` of leaving Wait), else sighted while
+/// searching; and the zone (nest, rim band, outside) the robot was in.
+#[derive(Clone, Copy, Debug)]
+struct CaptureStart {
+    t: f64,
+    at_start: bool,
+    zone: usize,
+}
+
+/// A capture counts as begun at its trip's start within this (s).
+const AT_START_S: f64 = 0.05;
+
+/// Captures and their losses to another robot by [at_start][zone]; of the
+/// losses, the winners' captures that began at their trip's start, the
+/// seconds by which the winner's capture began before the loser's, and the
+/// loser's seconds in Capture.
+#[derive(Clone, Debug, Default)]
+struct Races {
+    begun: [[u64; 3]; 2],
+    lost: [[u64; 3]; 2],
+    winner_at_start: u64,
+    winner_lead_s: f64,
+    loser_capture_s: f64,
+    /// Losses whose winner's capture began within 1 s of the loser's.
+    close: u64,
+}
+
+impl Races {
+    fn add(&mut self, o: &Races) {
+        for k in 0..2 {
+            for z in 0..3 {
+                self.begun[k][z] += o.begun[k][z];
+                self.lost[k][z] += o.lost[k][z];
+            }
+        }
+        self.winner_at_start += o.winner_at_start;
+        self.winner_lead_s += o.winner_lead_s;
+        self.loser_capture_s += o.loser_capture_s;
+        self.close += o.close;
+    }
+}
+
 struct LegSink {
     centre: [f64; 2],
     radii: [f64; 2],
@@ -293,6 +346,14 @@ struct LegSink {
     /// Each robot's last segment (p0, v, t0, state), for where an
     /// avoidance happened.
     last: Vec<([f64; 2], [f64; 2], f64, State)>,
+    /// The last grab (time, item): the kernel traces the losers' `Lost`
+    /// right after the winner's `Grab`.
+    last_grab: Option<(f64, u64)>,
+    /// The winner's capture start at the last grab; each robot's trip
+    /// start (its last Wait -> Search) and current capture's start.
+    last_winner: Option<CaptureStart>,
+    departed: Vec<f64>,
+    capture: Vec<Option<CaptureStart>>,
 }
 
 impl LegSink {
@@ -307,6 +368,10 @@ impl LegSink {
             tally: Tally::default(),
             trips: vec![Trip::default(); cfg.n_robots],
             last: vec![([0.0; 2], [0.0; 2], 0.0, State::Wait); cfg.n_robots],
+            last_grab: None,
+            last_winner: None,
+            departed: vec![0.0; cfg.n_robots],
+            capture: vec![None; cfg.n_robots],
         }
     }
 
@@ -413,6 +478,18 @@ impl LegSink {
         let i = state.index();
         let prev = self.last[s.robot].3;
         self.last[s.robot] = (s.p0, s.v, s.t0, state);
+        if state == State::Search && prev == State::Wait {
+            self.departed[s.robot] = s.t0;
+        }
+        if state == State::Capture && prev != State::Capture {
+            let start = CaptureStart {
+                t: s.t0,
+                at_start: s.t0 - self.departed[s.robot] <= AT_START_S,
+                zone: self.zone_of(s.p0),
+            };
+            self.tally.races.begun[usize::from(start.at_start)][start.zone] += 1;
+            self.capture[s.robot] = Some(start);
+        }
         let trip = &mut self.trips[s.robot];
         if state == State::Search && prev == State::Wait {
             let d = (s.p0[0] - self.centre[0]).hypot(s.p0[1] - self.centre[1]);
@@ -529,9 +606,24 @@ impl TraceSink for LegSink {
                     self.tally.item_s[k] += to - from;
                 }
             }
+            Record::Event(e) if e.kind == EventKind::Grab => {
+                self.last_grab = e.other.map(|item| (e.t, item));
+                self.last_winner = e.robot.and_then(|r| self.capture[r]);
+            }
             Record::Event(e) if e.kind == EventKind::Lost => {
                 if let Some(robot) = e.robot {
                     self.tally.lost += 1;
+                    if e.other.is_some() && self.last_grab == e.other.map(|item| (e.t, item)) {
+                        self.tally.lost_taken += 1;
+                        if let (Some(l), Some(w)) = (self.capture[robot], self.last_winner) {
+                            let r = &mut self.tally.races;
+                            r.lost[usize::from(l.at_start)][l.zone] += 1;
+                            r.winner_at_start += u64::from(w.at_start);
+                            r.winner_lead_s += l.t - w.t;
+                            r.loser_capture_s += e.t - l.t;
+                            r.close += u64::from((l.t - w.t).abs() < 1.0);
+                        }
+                    }
                     self.trips[robot].lost |= self.trips[robot].on;
                 }
             }
@@ -680,11 +772,39 @@ fn report(cfg: &Config, args: &LegsArgs, t: &Tally, rates: &model::solver::Rates
     };
     let ((clean, clean_ok), (lossy, lossy_ok)) = (success(0), success(1));
     out += &format!(
-        "items lost to another robot during capture: {} ({:.3} per trip); trips without a loss deliver {:.3} ({clean} trips), with one {:.3} ({lossy} trips)\n",
+        "items lost during capture: {} ({:.3} per trip), of them {} taken by another robot ({:.3} per trip; model {:.3}); trips without a loss deliver {:.3} ({clean} trips), with one {:.3} ({lossy} trips)\n",
         t.lost,
         t.lost as f64 / trips,
+        t.lost_taken,
+        t.lost_taken as f64 / trips,
+        rates.losses_per_trip,
         clean_ok,
         lossy_ok
+    );
+    let r = &t.races;
+    let n = t.lost_taken.max(1) as f64;
+    out += "captures begun and lost to another robot, by how they began (in view at the trip's start / sighted while searching) and zone (nest, rim band, outside):";
+    for (k, name) in ["at start", "searching"].iter().enumerate() {
+        let k = 1 - k;
+        out += &format!(
+            " {name} {} / {} / {} begun, {} / {} / {} lost;",
+            r.begun[k][0], r.begun[k][1], r.begun[k][2], r.lost[k][0], r.lost[k][1], r.lost[k][2]
+        );
+    }
+    out.pop();
+    out += &format!(
+        "; winners' captures began at their trip's start in {:.1} % of losses, {:.2} s before the loser's on average ({:.1} % within 1 s); the loser had been capturing {:.2} s\n",
+        100.0 * r.winner_at_start as f64 / n,
+        r.winner_lead_s / n,
+        100.0 * r.close as f64 / n,
+        r.loser_capture_s / n
+    );
+    out += &format!(
+        "model: {:.3} lost per trip; {:.1} % of trips from the rim start with an item in view, {:.1} % of those captures lost; a roaming searcher's lost {:.1} %\n",
+        rates.losses_per_trip,
+        100.0 * rates.in_view_share,
+        100.0 * rates.in_view_lost,
+        100.0 * rates.roaming_lost
     );
     out += &format!(
         "model: sighting rate {:.4}/s over the first minute out, {:.4}/s on the second leg (after the first wall), {:.4}/s roaming past it (uniform items)\n",
@@ -885,6 +1005,12 @@ mod tests {
         sink.write(&seg(32.0, 33.0, [3.9, 3.0], [0.0, 0.1], State::Capture));
         sink.write(&Record::Event(kernel::trace::EventRecord {
             t: 33.0,
+            kind: EventKind::Grab,
+            robot: Some(1),
+            other: Some(7),
+        }));
+        sink.write(&Record::Event(kernel::trace::EventRecord {
+            t: 33.0,
             kind: EventKind::Lost,
             robot: Some(0),
             other: Some(7),
@@ -910,7 +1036,7 @@ mod tests {
             "{}",
             t.after_wall_at_wall_s
         );
-        assert_eq!(t.lost, 1);
+        assert_eq!((t.lost, t.lost_taken), (1, 1));
         assert_eq!(t.trips_by_loss, [[0, 0], [0, 1]]);
     }
 

@@ -14,7 +14,7 @@
 
 use crate::encounter::Encounters;
 use crate::geometry::{TickPmf, TravelLaws};
-use crate::harvest::InView;
+use crate::harvest::{InView, Outcome};
 use crate::solver::Feedback;
 use crate::trip::{Start, TripLegs};
 use kernel::allocation::{
@@ -39,6 +39,8 @@ struct Streams {
     /// Whether a sighting is on the outward leg (home by the gap left
     /// through).
     on_leg: ChaCha8Rng,
+    /// Whether a capture loses its item, and the search after a loss.
+    contests: ChaCha8Rng,
 }
 
 impl Streams {
@@ -57,6 +59,7 @@ impl Streams {
             traps: stream(6),
             in_view: stream(7),
             on_leg: stream(8),
+            contests: stream(9),
         }
     }
 }
@@ -182,65 +185,145 @@ fn arrival(
     State::Deposit
 }
 
-/// The in-view outcome (capture, delivery ticks) that a uniform `u` below
-/// the chance of any picks, by cumulative probability.
-fn in_view_outcome(in_view: &InView, u: f64) -> (usize, usize) {
+/// The in-view outcome that a uniform `u` below the chance of any picks,
+/// by cumulative probability.
+fn in_view_outcome(in_view: &InView, u: f64) -> Option<Outcome> {
     let mut acc = 0.0;
-    for &(capture, delivery, p) in &in_view.outcomes {
-        acc += p;
+    for o in &in_view.outcomes {
+        acc += o.p;
         if u < acc {
-            return (capture, delivery);
+            return Some(*o);
         }
     }
-    in_view
-        .outcomes
-        .last()
-        .map(|o| (o.0, o.1))
-        .unwrap_or((0, 0))
+    in_view.outcomes.last().copied()
 }
 
-/// The plan of a trip that searches: out after `exit` ticks, a sighting at
-/// the first tick whose survival falls below `u`, then capture and
-/// delivery (home by the gap it left through if `w` falls below the chance
-/// that the sighting was on the outward leg); or, at T2, home empty-handed.
-#[allow(clippy::too_many_arguments)]
+/// The draws a trip's plan takes: its legs' durations (`trips`), and the
+/// races for its items and the searches after a lost one (`contests`).
+struct PlanDraws<'a> {
+    trips: &'a mut ChaCha8Rng,
+    contests: &'a mut ChaCha8Rng,
+}
+
+/// The plan of a search that begins at age `start` (the exit's end, or
+/// where a lost in-view capture left the robot): a sighting at the first
+/// tick whose survival falls below `u`; its capture loses the item with
+/// the race's chance (`TripLegs::contest_at`), and the robot searches on
+/// from there with a fresh draw, its clock since the start running; a
+/// grabbed item is delivered (home by the gap it left through if `w` falls
+/// below the chance that the sighting was on the outward leg). At T2, or
+/// at a loss after it, home empty-handed.
 fn search_plan(
     legs: &TripLegs,
-    exit: usize,
+    start: usize,
     unseen: &[f64],
-    u: f64,
-    w: f64,
-    delivery: &Draw,
-    homing: &Draw,
-    rng: &mut ChaCha8Rng,
+    (u, w): (f64, f64),
+    (delivery, homing): (&Draw, &Draw),
+    rng: PlanDraws,
 ) -> Vec<(usize, Step)> {
-    let out = unseen.partition_point(|s| *s >= u);
-    let sighting = exit + out;
-    if sighting <= legs.timeout {
+    let mut plan = Vec::with_capacity(3);
+    let mut level = u;
+    let mut home_from = legs.timeout.max(start);
+    loop {
+        let out = unseen.partition_point(|s| *s >= level);
+        let sighting = start + out;
+        if sighting > legs.timeout {
+            break;
+        }
+        let (contest, after) = legs.contest_at(out);
+        if contest.lost > 0.0 && rng.contests.random::<f64>() < contest.lost {
+            plan.push((sighting, Step::To(State::Capture)));
+            let back = sighting + after;
+            if back > legs.timeout {
+                home_from = back;
+                break;
+            }
+            plan.push((back, Step::To(State::Search)));
+            let resumed = (out + after).min(unseen.len() - 1);
+            level = rng.contests.random::<f64>() * unseen[resumed];
+            continue;
+        }
         let at_rim = if w < legs.own_gap_at(out) {
             Step::AtOwnGap
         } else {
             Step::AtRim
         };
         let delivered = sighting + legs.capture;
-        let home = delivered + delivery.sample(rng);
-        let mut plan = Vec::with_capacity(3);
+        let home = delivered + delivery.sample(rng.trips);
         if legs.capture > 0 {
             plan.push((sighting, Step::To(State::Capture)));
         }
         plan.push((delivered, Step::To(State::Delivery)));
         plan.push((home, at_rim));
-        plan
+        return plan;
+    }
+    // T2 ends inside the nest (still on the way out, or roaming there):
+    // in at once.
+    let inside = rng.trips.random::<f64>() < legs.homing_inside || start >= legs.timeout;
+    let home = if inside {
+        (home_from, Step::Arrive)
     } else {
-        // T2 ends inside the nest (still on the way out, or roaming there):
-        // in at once.
-        let inside = rng.random::<f64>() < legs.homing_inside || exit >= legs.timeout;
-        let home = if inside {
-            (legs.timeout, Step::Arrive)
+        (home_from + homing.sample(rng.trips), Step::AtRim)
+    };
+    plan.push((home_from, Step::To(State::Return)));
+    plan.push(home);
+    plan
+}
+
+/// The plan of one trip that starts from `start` and is out of the nest
+/// `exit` ticks later: its steps by age. Whether an item is in view at
+/// once (trips from the rim only) comes from its own stream, so that the
+/// searches' draws are those they would be without it.
+fn trip_plan(setup: &Setup, start: Start, exit: usize, rng: &mut Streams) -> Vec<(usize, Step)> {
+    let legs = &setup.legs;
+    let u: f64 = rng.trips.random();
+    let chance = legs.in_view.chance();
+    let seen = match start {
+        Start::Rim if chance > 0.0 => {
+            let w: f64 = rng.in_view.random();
+            (w < chance).then_some(w)
+        }
+        _ => None,
+    };
+    let draws = PlanDraws {
+        trips: &mut rng.trips,
+        contests: &mut rng.contests,
+    };
+    let laws = (&setup.delivery, &setup.homing);
+    let Some(mut o) = seen.and_then(|w| in_view_outcome(&legs.in_view, w)) else {
+        let w: f64 = rng.on_leg.random();
+        return search_plan(legs, exit, &setup.unseen, (u, w), laws, draws);
+    };
+    // Lost to another robot, another item may be in view at once from
+    // where it stood (`TripKernels::new`); else it searches from there.
+    let mut plan = Vec::with_capacity(3);
+    let mut at = 0;
+    loop {
+        let home = if rng.on_leg.random::<f64>() < legs.in_view_own_gap {
+            Step::AtOwnGap
         } else {
-            (legs.timeout + homing.sample(rng), Step::AtRim)
+            Step::AtRim
         };
-        vec![(legs.timeout, Step::To(State::Return)), home]
+        plan.push((at, Step::To(State::Capture)));
+        if !(o.contest.lost > 0.0 && draws.contests.random::<f64>() < o.contest.lost) {
+            plan.push((at + o.capture, Step::To(State::Delivery)));
+            plan.push((at + o.capture + o.delivery, home));
+            return plan;
+        }
+        at += o.lost_after;
+        plan.push((at, Step::To(State::Search)));
+        if at <= legs.timeout {
+            let w: f64 = rng.in_view.random();
+            if w < chance {
+                if let Some(next) = in_view_outcome(&legs.in_view, w) {
+                    o = next;
+                    continue;
+                }
+            }
+        }
+        let (u, w) = (draws.contests.random(), rng.on_leg.random());
+        plan.extend(search_plan(legs, at, &setup.unseen, (u, w), laws, draws));
+        return plan;
     }
 }
 
@@ -251,13 +334,10 @@ pub fn run(cfg: &Config, policy: PolicyKind, setup: &Setup, stride: usize, seed:
         legs,
         exit_rim,
         exit_start,
-        delivery,
-        homing,
-        unseen,
         congestion,
+        ..
     } = setup;
     let mut rng = Streams::new(seed);
-    let in_view_chance = legs.in_view.chance();
 
     let steps = cfg.mission_steps as usize;
     let stride = stride.max(1);
@@ -442,33 +522,7 @@ pub fn run(cfg: &Config, policy: PolicyKind, setup: &Setup, stride: usize, seed:
                     exiting += 1;
                     exits_ending[(k + exit + 1).min(horizon)] += 1;
                 }
-                // Whether an item is in view at once (trips from the rim
-                // only), from its own stream so that the searches' draws are
-                // those they would be without it.
-                let u: f64 = rng.trips.random();
-                let seen = match start {
-                    Start::Rim if in_view_chance > 0.0 => {
-                        let w: f64 = rng.in_view.random();
-                        (w < in_view_chance).then_some(w)
-                    }
-                    _ => None,
-                };
-                let plan: Vec<(usize, Step)> = if let Some(w) = seen {
-                    let (capture, delivery) = in_view_outcome(&legs.in_view, w);
-                    let home = if rng.on_leg.random::<f64>() < legs.in_view_own_gap {
-                        Step::AtOwnGap
-                    } else {
-                        Step::AtRim
-                    };
-                    vec![
-                        (0, Step::To(State::Capture)),
-                        (capture, Step::To(State::Delivery)),
-                        (capture + delivery, home),
-                    ]
-                } else {
-                    let w: f64 = rng.on_leg.random();
-                    search_plan(legs, exit, unseen, u, w, delivery, homing, &mut rng.trips)
-                };
+                let plan = trip_plan(setup, start, exit, &mut rng);
                 counts[State::Wait.index()] -= 1;
                 counts[State::Search.index()] += 1;
                 r.state = State::Search;
@@ -524,6 +578,58 @@ pub fn run(cfg: &Config, policy: PolicyKind, setup: &Setup, stride: usize, seed:
 mod tests {
     use super::*;
     use crate::solver::{solve, Options};
+
+    #[test]
+    fn sampled_trips_follow_the_trip_kernels() {
+        // The finite version's trip plans and the equations' trip kernels
+        // are two readings of one law: over 40,000 sampled trips from the
+        // rim (a world dense enough that captures are lost), the share
+        // delivered and the losses per trip agree with `TripKernels`
+        // within four standard errors.
+        let cfg = Config {
+            n_robots: 25,
+            arena_side: 3.0,
+            ..Config::default()
+        };
+        let sol = solve(&cfg, PolicyKind::Rtsm, Options::default());
+        let setup = Setup::new(&cfg, sol.feedback, sol.encounters.clone(), true);
+        let kernels = crate::trip::TripKernels::new(&setup.legs, Start::Rim);
+        assert!(kernels.losses > 0.02, "{}", kernels.losses);
+        let mut rng = Streams::new(3);
+        let n = 40_000;
+        let (mut delivered, mut losses, mut sq) = (0usize, 0usize, 0.0);
+        for _ in 0..n {
+            let exit = setup.exit_rim.sample(&mut rng.trips);
+            let plan = trip_plan(&setup, Start::Rim, exit, &mut rng);
+            let lost = plan
+                .windows(2)
+                .filter(|w| {
+                    matches!(w[0].1, Step::To(State::Capture))
+                        && !matches!(w[1].1, Step::To(State::Delivery))
+                })
+                .count();
+            losses += lost;
+            sq += (lost * lost) as f64;
+            delivered += usize::from(
+                plan.iter()
+                    .any(|s| matches!(s.1, Step::To(State::Delivery))),
+            );
+        }
+        let p = kernels.success();
+        let share = delivered as f64 / n as f64;
+        let se = (p * (1.0 - p) / n as f64).sqrt();
+        assert!(
+            (share - p).abs() < 4.0 * se,
+            "delivered {share} against {p} (se {se})"
+        );
+        let mean = losses as f64 / n as f64;
+        let se = ((sq / n as f64 - mean * mean) / n as f64).sqrt();
+        assert!(
+            (mean - kernels.losses).abs() < 4.0 * se,
+            "losses {mean} against {} (se {se})",
+            kernels.losses
+        );
+    }
 
     #[test]
     fn robots_are_conserved_and_runs_are_reproducible() {

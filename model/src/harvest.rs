@@ -20,6 +20,7 @@
 //! which is exactly where the outward leg begins, averaged over a mission
 //! that starts from uniform items (`lag`).
 
+use crate::competition::Contest;
 use crate::geometry::{arrival_depth, TravelLaws};
 use kernel::Config;
 
@@ -75,6 +76,9 @@ pub struct Layout {
     camera: f64,
     keep_out: f64,
     uniform: f64,
+    /// The take rate averaged over the items (weighted by the density):
+    /// what a roaming searcher's sighting meets (`competition`).
+    mean_take: f64,
 }
 
 impl Layout {
@@ -120,6 +124,7 @@ impl Layout {
             camera: cfg.camera_range,
             keep_out,
             uniform: cfg.n_food as f64 / area,
+            mean_take: 0.0,
         };
         if radial > 0.0 || background > 0.0 || layout.departures > 0.0 {
             // The legs' survival depends on the layout and the layout on
@@ -140,8 +145,21 @@ impl Layout {
                 }
             }
             layout.normalise(&rings, cfg.n_food as f64);
+            let (mut taken, mut items) = (0.0, 0.0);
+            for &(d, area) in &rings {
+                let n = area * layout.density(d);
+                taken += n * layout.take_rate(d);
+                items += n;
+            }
+            layout.mean_take = if items > 0.0 { taken / items } else { 0.0 };
         }
         layout
+    }
+
+    /// The take rate (1/s) of the item a roaming searcher sights: the
+    /// layout's `take_rate` averaged over the items.
+    pub fn mean_take_rate(&self) -> f64 {
+        self.mean_take
     }
 
     /// Sets `scale` so that the item region (`rings` of (distance, area))
@@ -149,7 +167,7 @@ impl Layout {
     fn normalise(&mut self, rings: &[(f64, f64)], n_food: f64) {
         let (mut start, mut steady) = (0.0, 0.0);
         for &(d, area) in rings {
-            let h = self.hazard(d);
+            let h = self.take_rate(d);
             let g = lag(h * self.mission);
             start += area * self.uniform * g;
             steady += area * (1.0 - g) / h;
@@ -188,7 +206,7 @@ impl Layout {
     /// share psi / pi of them, cos psi = (d^2 + R_s^2 - r_c^2) / (2 d R_s),
     /// and in a harvested band an item in view is nearly always the only
     /// one, so each of those departures takes it.
-    fn hazard(&self, d: f64) -> f64 {
+    pub fn take_rate(&self, d: f64) -> f64 {
         let cos = (d * d + self.spot * self.spot - self.camera * self.camera)
             / (2.0 * d * self.spot).max(1e-12);
         let seen_from = cos.clamp(-1.0, 1.0).acos() / std::f64::consts::PI;
@@ -205,7 +223,7 @@ impl Layout {
             // start the density relaxes to its steady scale / h at rate h,
             // so over a mission of length T its mean is
             // scale / h + (uniform - scale / h) g(h T).
-            let h = self.hazard(d);
+            let h = self.take_rate(d);
             let g = lag(h * self.mission);
             self.uniform * g + self.scale * (1.0 - g) / h
         }
@@ -355,7 +373,22 @@ const VIEW_DIRECTIONS: usize = 90;
 /// of any outcome is 1 - exp(-Lambda(r_c)).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct InView {
-    pub outcomes: Vec<(usize, usize, f64)>,
+    pub outcomes: Vec<Outcome>,
+}
+
+/// One way a trip with an item in view at its start goes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Outcome {
+    /// Capture and delivery, in ticks.
+    pub capture: usize,
+    pub delivery: usize,
+    /// Its probability.
+    pub p: f64,
+    /// The race for the item with the other robots that take it
+    /// (`competition`): lost with chance `contest.lost`, after
+    /// `lost_after` ticks of Capture.
+    pub contest: Contest,
+    pub lost_after: usize,
 }
 
 impl InView {
@@ -376,7 +409,7 @@ impl InView {
         for k in 0..VIEW_RINGS {
             let rho = (k as f64 + 0.5) * dr;
             // The ring's cells: expected items, and each one's outcome.
-            let cells: Vec<(f64, usize, usize)> = (0..VIEW_DIRECTIONS)
+            let cells: Vec<(f64, usize, usize, Contest)> = (0..VIEW_DIRECTIONS)
                 .filter_map(|j| {
                     let phi = (j as f64 + 0.5) * dphi;
                     // The spot at (spot, 0) from the centre; phi = 0 points outwards.
@@ -391,7 +424,8 @@ impl InView {
                     let turn = (phi - std::f64::consts::PI).abs();
                     let capture = turn / omega + (rho - touch).max(0.0) / v;
                     let delivery = ((d - cfg.nest_radius).max(0.0) + depth) / v;
-                    (items > 0.0).then_some((items, ticks(capture), ticks(delivery)))
+                    let contest = Contest::new(layout.take_rate(d), capture);
+                    (items > 0.0).then_some((items, ticks(capture), ticks(delivery), contest))
                 })
                 .collect();
             let ring: f64 = cells.iter().map(|c| c.0).sum();
@@ -400,8 +434,14 @@ impl InView {
             }
             // Nearest in this ring: beyond the rings inside, not beyond this one.
             let p = (-seen).exp() - (-(seen + ring)).exp();
-            for (items, capture, delivery) in cells {
-                outcomes.push((capture, delivery, p * items / ring));
+            for (items, capture, delivery, contest) in cells {
+                outcomes.push(Outcome {
+                    capture,
+                    delivery,
+                    p: p * items / ring,
+                    contest,
+                    lost_after: contest.lost_after_ticks(dt),
+                });
             }
             seen += ring;
         }
@@ -410,7 +450,7 @@ impl InView {
 
     /// The chance that an item is in view as the trip starts.
     pub fn chance(&self) -> f64 {
-        self.outcomes.iter().map(|o| o.2).sum()
+        self.outcomes.iter().map(|o| o.p).sum()
     }
 }
 
@@ -622,9 +662,12 @@ mod tests {
         // camera's edge; deliveries: at most the camera range plus the depth.
         let dt = cfg.control_period;
         let most_capture = (std::f64::consts::PI / cfg.turn_rate() + rc / cfg.robot_speed) / dt;
-        for &(c, d, p) in &view.outcomes {
-            assert!(p >= 0.0 && (c as f64) <= most_capture + 1.0);
-            assert!((d as f64) <= (rc + arrival_depth(&cfg)) / cfg.robot_speed / dt + 1.0);
+        for o in &view.outcomes {
+            assert!(o.p >= 0.0 && (o.capture as f64) <= most_capture + 1.0);
+            assert!((o.delivery as f64) <= (rc + arrival_depth(&cfg)) / cfg.robot_speed / dt + 1.0);
+            // A loss happens inside the capture, if at all.
+            assert!((0.0..1.0).contains(&o.contest.lost));
+            assert!(o.contest.lost == 0.0 || o.lost_after <= o.capture.max(1));
         }
     }
 
@@ -769,7 +812,7 @@ mod tests {
         }
         assert!(layout.survival_at(1.0) > layout.survival_at(2.0));
         assert!(layout.survival_at(2.0) < 1.0);
-        assert!(layout.hazard(2.0) < layout.radial / 2.0 + layout.background + 1e-12);
+        assert!(layout.take_rate(2.0) < layout.radial / 2.0 + layout.background + 1e-12);
     }
 
     #[test]

@@ -20,6 +20,7 @@
 //! - [`threading`]: a loaded foot-bot threading the rim's crowd, followed
 //!   with the kernel's own controller (`kernel::scene`).
 //! - [`harvest`]: the sighting rate, items near the nest being taken first.
+//! - [`competition`]: the chance that another robot takes a capturer's item.
 //! - [`classes`]: exponent and threshold classes; ARTM's transfer matrix.
 //! - [`dephase`]: one run's curve averaged over the runs' clock spread.
 //! - [`future`]: the distributed-delay integrator.
@@ -32,6 +33,7 @@
 //! - [`design`]: the out-of-sample worlds it is judged on.
 
 pub mod classes;
+pub mod competition;
 pub mod dephase;
 pub mod design;
 pub mod encounter;

@@ -94,6 +94,14 @@ pub struct Rates {
     pub iterations: usize,
     /// Chance that a trip brings an item home.
     pub trip_success: f64,
+    /// Captures per trip whose item another robot takes first
+    /// (`competition`); the share of trips from the rim with an item in
+    /// view at the start, and the chance such a capture is lost, and that
+    /// a roaming searcher's is.
+    pub losses_per_trip: f64,
+    pub in_view_share: f64,
+    pub in_view_lost: f64,
+    pub roaming_lost: f64,
     /// Mean trip, departure to Wait (s).
     pub mean_trip_s: f64,
     /// Seconds the swarm takes to consume one item while it waits for F to
@@ -363,6 +371,16 @@ fn integrate(
             trap_s: 0.0,
             iterations: 1,
             trip_success: from_rim.success(),
+            losses_per_trip: from_rim.losses,
+            in_view_share: legs.in_view.chance(),
+            in_view_lost: legs
+                .in_view
+                .outcomes
+                .iter()
+                .map(|o| o.p * o.contest.lost)
+                .sum::<f64>()
+                / legs.in_view.chance().max(1e-12),
+            roaming_lost: legs.roaming_contest.0.lost,
             mean_trip_s: from_rim.mean_length() * dt,
             item_drain_s: 0.0,
             exit_rim_s: legs.exit_rim.mean() * dt,

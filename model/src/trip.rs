@@ -8,6 +8,7 @@
 //! law), deposit (`deposit_time`), back in Wait; or, at T2, return empty
 //! (`homing` law) to Wait.
 
+use crate::competition::Contest;
 use crate::encounter::{reflection_turn_s, side_step_cycle, Encounters};
 use crate::geometry::{arrival_depth, TickPmf, TravelLaws};
 use crate::harvest::{InView, Layout, SearchHazard};
@@ -36,6 +37,12 @@ pub struct TripLegs {
     /// T2 in ticks.
     pub timeout: usize,
     pub capture: usize,
+    /// The race for the item of a capture begun by a sighting in tick
+    /// `tau` out (`contests[tau - 1]`; past the end, the roaming
+    /// searchers' `roaming_contest`), with its loss time in ticks
+    /// (`competition`).
+    pub contests: Vec<(Contest, usize)>,
+    pub roaming_contest: (Contest, usize),
     pub delivery: TickPmf,
     pub deposit: usize,
     /// Searchers whose T2 ends inside the nest: they are in at once and
@@ -158,6 +165,44 @@ fn in_view_own_gap(cfg: &Config, enc: &Encounters, standing: f64) -> f64 {
     }
 }
 
+/// The race for the items that searchers sight (`competition`), by tick
+/// out while the outward leg may still be going, and past it. A sighting
+/// on the outward leg at distance r from the centre is of an item about
+/// r + r_c pi / 4 out (it enters the camera disc across its front, at a
+/// bearing beta of density cos(beta) / 2, so E[cos beta] = pi / 4), taken
+/// at the layout's rate there; any other sighting is of an item drawn
+/// from the whole layout, at its mean take rate. Both need the model's
+/// capture time.
+fn search_contests(
+    cfg: &Config,
+    laws: &TravelLaws,
+    layout: &Layout,
+    search: &SearchHazard,
+    capture_s: f64,
+) -> (Vec<(Contest, usize)>, (Contest, usize)) {
+    let dt = cfg.control_period;
+    let with_ticks = |c: Contest| (c, c.lost_after_ticks(dt));
+    let roaming = Contest::new(layout.mean_take_rate(), capture_s);
+    let ahead = cfg.camera_range * std::f64::consts::FRAC_PI_4;
+    let by_tick = (1..=search.on_leg.len())
+        .map(|tau| {
+            let on = search.on_leg_at(tau);
+            let r = laws.seeing_radius + cfg.robot_speed * (tau as f64 - 0.5) * dt;
+            let leg = Contest::new(layout.take_rate(r + ahead), capture_s);
+            let lost = on * leg.lost + (1.0 - on) * roaming.lost;
+            let lost_after_s = if lost > 0.0 {
+                (on * leg.lost * leg.lost_after_s
+                    + (1.0 - on) * roaming.lost * roaming.lost_after_s)
+                    / lost
+            } else {
+                0.5 * capture_s
+            };
+            with_ticks(Contest { lost, lost_after_s })
+        })
+        .collect();
+    (by_tick, with_ticks(roaming))
+}
+
 /// The law of a duration given that it is not zero ticks.
 fn outside(pmf: &TickPmf) -> TickPmf {
     let rest = 1.0 - pmf.p[0];
@@ -200,7 +245,7 @@ impl TripLegs {
         let in_view_own_gap = in_view_own_gap(cfg, enc, fb.standing);
         let slide = ticks(in_view_own_gap * own_gap_s + (1.0 - in_view_own_gap) * sliding_s);
         for o in &mut in_view.outcomes {
-            o.1 += slide;
+            o.delivery += slide;
         }
         let search = SearchHazard::with_layout(cfg, laws, &layout);
         let exit_rim = rim_exit(
@@ -211,6 +256,8 @@ impl TripLegs {
             dt,
         );
         let own_gap = own_gap_by_tick(cfg, laws, enc, fb.standing, &search);
+        let capture_s = (cfg.camera_range - touch).max(0.0) / cfg.robot_speed;
+        let (contests, roaming_contest) = search_contests(cfg, laws, &layout, &search, capture_s);
         let searching = (cfg.t2_steps as usize).saturating_sub(exit_rim.mean().round() as usize);
         let by_own_gap = search.share(&own_gap, searching.max(1));
         let arrival_delay = (1.0 - by_own_gap) * sliding_s
@@ -224,7 +271,9 @@ impl TripLegs {
             search,
             in_view,
             timeout: cfg.t2_steps as usize,
-            capture: ticks((cfg.camera_range - touch).max(0.0) / cfg.robot_speed),
+            capture: ticks(capture_s),
+            contests,
+            roaming_contest,
             delivery: laws.delivery.delayed(arrival_delay, dt),
             deposit: ticks(cfg.deposit_time),
             homing_inside: laws.homing.p[0],
@@ -241,11 +290,58 @@ impl TripLegs {
             .unwrap_or(0.0)
     }
 
+    /// The race of a capture begun by a sighting in tick `tau >= 1` out,
+    /// and its loss time in ticks.
+    pub fn contest_at(&self, tau: usize) -> (Contest, usize) {
+        self.contests
+            .get(tau.saturating_sub(1))
+            .copied()
+            .unwrap_or(self.roaming_contest)
+    }
+
     pub fn exit(&self, start: Start) -> &TickPmf {
         match start {
             Start::Rim => &self.exit_rim,
             Start::Lattice => &self.exit_start,
         }
+    }
+}
+
+/// One search, by ticks `tau` since it began: still searching
+/// (`searching[tau]`), and its sightings in tick tau whose capture grabs
+/// the item and whose capture loses it (`competition`), the lost ones
+/// searching again `lost_after[tau]` ticks later, their clock since the
+/// start running on (the sighting hazard is by time out, and a capture
+/// lost near the nest is still near it).
+struct Cohort {
+    searching: Vec<f64>,
+    grabbed: Vec<f64>,
+    lost: Vec<f64>,
+    lost_after: Vec<usize>,
+}
+
+impl Cohort {
+    fn new(legs: &TripLegs, k2: usize) -> Self {
+        let mut c = Cohort {
+            searching: vec![0.0; k2 + 1],
+            grabbed: vec![0.0; k2 + 1],
+            lost: vec![0.0; k2 + 1],
+            lost_after: vec![0; k2 + 1],
+        };
+        let mut back = vec![0.0; k2 + 1];
+        c.searching[0] = 1.0;
+        for tau in 1..=k2 {
+            let (contest, after) = legs.contest_at(tau);
+            let sighted = c.searching[tau - 1] * legs.search.at(tau);
+            c.grabbed[tau] = sighted * (1.0 - contest.lost);
+            c.lost[tau] = sighted * contest.lost;
+            c.lost_after[tau] = after;
+            if tau + after <= k2 {
+                back[tau + after] += c.lost[tau];
+            }
+            c.searching[tau] = c.searching[tau - 1] - sighted + back[tau];
+        }
+        c
     }
 }
 
@@ -273,6 +369,8 @@ pub struct TripKernels {
     /// Still on the way out, inside the disc where no item can be seen
     /// (a part of Search).
     pub exiting: Vec<f64>,
+    /// Expected captures per trip lost to another robot (`competition`).
+    pub losses: f64,
 }
 
 impl TripKernels {
@@ -298,65 +396,109 @@ impl TripKernels {
         let at_once = in_view
             .outcomes
             .iter()
-            .map(|o| o.0 + o.1)
+            .map(|o| o.capture + o.delivery)
             .max()
             .unwrap_or(0);
-        let len = (k2 + legs.delivery.p.len().max(legs.homing.p.len()) + legs.capture).max(at_once)
-            + legs.deposit
-            + 2;
-        let out = legs.search.survival(k2);
+        let cohort = Cohort::new(legs, k2);
+        let latest_loss = in_view
+            .outcomes
+            .iter()
+            .map(|o| o.lost_after)
+            .chain(cohort.lost_after.iter().copied())
+            .max()
+            .unwrap_or(0);
+        let len =
+            (k2 + latest_loss + legs.delivery.p.len().max(legs.homing.p.len()) + legs.capture)
+                .max(k2 + at_once)
+                + legs.deposit
+                + 2;
 
-        // Still searching at age a: exited at e and no sighting in (e, a].
-        let mut searching = vec![0.0; len];
+        // Where searches start, by age: the searchers' exits, and the
+        // in-view captures lost to another robot, which search on from
+        // where they lost it (`competition`); past T2, those go home.
+        let mut starts = vec![0.0; len];
         let mut exiting = vec![0.0; len];
         let mut left = 0.0;
-        for (a, s) in searching.iter_mut().enumerate().take(k2 + 1) {
-            // Out by age a and not yet sighting, or still on the way out.
-            left += exit.p.get(a).copied().unwrap_or(0.0);
-            exiting[a] = (1.0 - left).max(0.0);
-            let out_by: f64 = exit
-                .p
-                .iter()
-                .take(a + 1)
-                .enumerate()
-                .map(|(e, pe)| pe * out[a - e])
-                .sum();
-            *s = out_by + (1.0 - left).max(0.0);
+        for (a, x) in exiting.iter_mut().enumerate().take(k2 + 1) {
+            let pe = exit.p.get(a).copied().unwrap_or(0.0);
+            starts[a] += searchers * pe;
+            left += pe;
+            *x = searchers * (1.0 - left).max(0.0);
+        }
+        let mut capture_in = vec![0.0; len];
+        let mut grabbed_at_once = vec![0.0; len];
+        let mut home_at_once = vec![0.0; len];
+        let mut leave_lost = vec![0.0; len];
+        let mut late = vec![0.0; len];
+        // The in-view captures, round after round: one lost to another
+        // robot leaves its robot where it stood, and the items there are
+        // the same Poisson field as at the start less the one taken, so
+        // another is in view at once with the same chance (its outcomes
+        // are the start's, turn included); if none is, it searches from
+        // there. Past T2 it goes home.
+        let chance = in_view.chance();
+        let mut looking = vec![0.0; len];
+        looking[0] = 1.0;
+        let mut losses = 0.0;
+        for a in 0..len {
+            let m = looking[a];
+            if m <= 0.0 {
+                continue;
+            }
+            if a > k2 {
+                late[a] += m;
+                continue;
+            }
+            if a > 0 {
+                starts[a] += m * (1.0 - chance);
+            }
+            for o in &in_view.outcomes {
+                let (kept, lost) = (m * o.p * (1.0 - o.contest.lost), m * o.p * o.contest.lost);
+                capture_in[a] += m * o.p;
+                grabbed_at_once[a + o.capture] += kept;
+                home_at_once[a + o.capture + o.delivery] += kept;
+                leave_lost[a + o.lost_after] += lost;
+                looking[a + o.lost_after] += lost;
+                losses += lost;
+            }
+        }
+
+        // Still searching at age a: started at e and searching tau = a - e
+        // ticks later (`Cohort`), or still on the way out. Sightings at
+        // ages 1..=T2, grabbed or lost; the lost ones leave Capture
+        // `lost_after` ticks on, searching again (back in the cohort) or,
+        // past T2, going home.
+        let mut searching = vec![0.0; len];
+        let mut found = vec![0.0; len];
+        let mut found_on_leg = vec![0.0; len];
+        for e in (0..=k2).filter(|&e| starts[e] > 0.0) {
+            let x = starts[e];
+            for tau in 0..=k2 - e {
+                searching[e + tau] += x * cohort.searching[tau];
+                if tau == 0 {
+                    continue;
+                }
+                let a = e + tau;
+                found[a] += x * cohort.grabbed[tau];
+                found_on_leg[a] += x * cohort.grabbed[tau] * legs.own_gap_at(tau);
+                let lost = x * cohort.lost[tau];
+                if lost > 0.0 {
+                    losses += lost;
+                    capture_in[a] += lost;
+                    let back = a + cohort.lost_after[tau];
+                    leave_lost[back] += lost;
+                    if back > k2 {
+                        late[back] += lost;
+                    }
+                }
+            }
         }
         for a in 0..len {
-            searching[a] *= searchers;
-            exiting[a] *= searchers;
-        }
-        // Sightings at age a in 1..=T2, and the empty-handed rest at T2.
-        let mut found = vec![0.0; len];
-        for a in 1..=k2 {
-            found[a] = searching[a - 1] - searching[a];
-        }
-        // Of those, the sightings on the outward leg: exited at e, sighted
-        // tau = a - e ticks out.
-        let mut found_on_leg = vec![0.0; len];
-        for (a, f) in found_on_leg.iter_mut().enumerate().take(k2 + 1).skip(1) {
-            *f = searchers
-                * (1..=a)
-                    .map(|tau| {
-                        exit.p.get(a - tau).copied().unwrap_or(0.0)
-                            * (out[tau - 1] - out[tau])
-                            * legs.own_gap_at(tau)
-                    })
-                    .sum::<f64>();
+            searching[a] += exiting[a];
+            capture_in[a] += found[a];
         }
         let timed_out = searching[k2];
         searching[k2] = 0.0;
-        // The items in view at once: into Capture at age 0, out of it and
-        // home at their own times.
-        let mut capture_in = found.clone();
-        let mut grabbed_at_once = vec![0.0; len];
-        let mut home_at_once = vec![0.0; len];
-        for &(capture, delivery, p) in &in_view.outcomes {
-            capture_in[0] += p;
-            grabbed_at_once[capture] += p;
-            home_at_once[capture + delivery] += p;
-        }
 
         let shift = |src: &[f64], by: usize| -> Vec<f64> {
             let mut out = vec![0.0; len];
@@ -404,14 +546,19 @@ impl TripKernels {
         let still_in = exiting[k2].min(timed_out);
         let roaming = timed_out - still_in;
         let mut homing_start = vec![0.0; len];
-        homing_start[k2] = roaming * (1.0 - legs.homing_inside);
-        let at_nest_empty = convolve(&homing_start, &legs.homing);
         let mut empty_inside = vec![0.0; len];
-        empty_inside[k2] = still_in + roaming * legs.homing_inside;
+        late[k2] += roaming;
+        for a in k2..len {
+            homing_start[a] = late[a] * (1.0 - legs.homing_inside);
+            empty_inside[a] = late[a] * legs.homing_inside;
+        }
+        empty_inside[k2] += still_in;
+        let at_nest_empty = convolve(&homing_start, &legs.homing);
 
         let mut occupancy: [Vec<f64>; 6] = Default::default();
         occupancy[State::Search.index()] = searching;
-        occupancy[State::Capture.index()] = between(&capture_in, &delivering);
+        let left_capture: Vec<f64> = (0..len).map(|a| delivering[a] + leave_lost[a]).collect();
+        occupancy[State::Capture.index()] = between(&capture_in, &left_capture);
         occupancy[State::Delivery.index()] = between(&delivering, &at_nest_loaded);
         occupancy[State::Deposit.index()] = between(&at_nest_loaded, &credit);
         occupancy[State::Return.index()] = between(&homing_start, &at_nest_empty);
@@ -434,6 +581,7 @@ impl TripKernels {
             empty_at_rim: at_nest_empty,
             empty_inside,
             exiting,
+            losses,
         }
     }
 
@@ -471,6 +619,8 @@ mod tests {
             in_view_own_gap: 1.0,
             timeout: 600,
             capture: 2,
+            contests: Vec::new(),
+            roaming_contest: (Contest::default(), 1),
             delivery,
             deposit: 10,
             homing_inside: 0.0,
@@ -496,6 +646,50 @@ mod tests {
         }
         let back: f64 = k.to_wait.iter().sum();
         assert!((back - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn lost_captures_search_on_and_every_robot_still_comes_back() {
+        // Every capture loses its item with chance 0.3 after 3 ticks, and
+        // a third of the trips start with an item in view (lost with
+        // chance 0.5 after 2 ticks): robots are conserved at every age,
+        // every trip ends, and each sighting's expected losses add up to
+        // the count the kernels report.
+        let exit = TickPmf {
+            p: vec![0.5, 0.0, 0.25, 0.25],
+        };
+        let mut l = legs(exit, TickPmf::fixed(4), TickPmf::fixed(6));
+        l.timeout = 200;
+        let lost = |p: f64| Contest {
+            lost: p,
+            lost_after_s: 0.0,
+        };
+        l.contests = vec![(lost(0.3), 3); 50];
+        l.roaming_contest = (lost(0.3), 3);
+        l.in_view.outcomes = vec![crate::harvest::Outcome {
+            capture: 5,
+            delivery: 7,
+            p: 1.0 / 3.0,
+            contest: lost(0.5),
+            lost_after: 2,
+        }];
+        let k = TripKernels::new(&l, Start::Rim);
+        for a in 0..k.len() {
+            let total: f64 = k.occupancy.iter().map(|o| o[a]).sum();
+            assert!((total - 1.0).abs() < 1e-12, "age {a}: {total}");
+        }
+        assert!((k.to_wait.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+        // Losses: the in-view ones, and 0.3 of every sighting before T2.
+        let no_loss = {
+            let mut l0 = l.clone();
+            l0.contests = vec![(lost(0.0), 3); 50];
+            l0.roaming_contest = (lost(0.0), 3);
+            l0.in_view.outcomes[0].contest = lost(0.0);
+            TripKernels::new(&l0, Start::Rim)
+        };
+        assert_eq!(no_loss.losses, 0.0);
+        assert!(k.losses > 1.0 / 6.0 && k.success() < no_loss.success());
+        assert!(k.mean_length() > no_loss.mean_length());
     }
 
     #[test]
