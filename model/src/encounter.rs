@@ -331,6 +331,15 @@ impl Encounters {
             / k as f64
     }
 
+    /// The chance that a foot-bot leaving the rim for an item in view is
+    /// blocked at once by a neighbour: it heads outwards, towards the item,
+    /// so this is the outward departure's chance (`outward_clear`, its
+    /// heading taken uniform in +-90 deg as there). Never for the contact
+    /// robot.
+    pub fn in_view_start_blocked(&self, standing: f64) -> f64 {
+        1.0 - self.outward_clear.at(standing)
+    }
+
     /// The chance that a departure from the rim is blocked at once by a
     /// neighbour (it headed outwards, `outward_clear`), with `standing`
     /// robots on the rim. It then turns to a new heading and leaves again.

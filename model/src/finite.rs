@@ -143,6 +143,8 @@ pub struct Setup {
     homing: Draw,
     /// P(no sighting in the first tau ticks out), up to T2.
     unseen: Vec<f64>,
+    /// The running sums of the in-view outcomes' chances.
+    in_view_cdf: Vec<f64>,
     /// Whether the crowd on the rim traps arrivals (`Options::congestion`).
     congestion: bool,
 }
@@ -161,6 +163,15 @@ impl Setup {
             delivery: Draw::new(&legs.delivery),
             homing: Draw::new(&legs.homing),
             unseen: legs.search.survival(legs.timeout),
+            in_view_cdf: legs
+                .in_view
+                .outcomes
+                .iter()
+                .scan(0.0, |acc, o| {
+                    *acc += o.p;
+                    Some(*acc)
+                })
+                .collect(),
             legs,
             congestion,
         }
@@ -186,16 +197,13 @@ fn arrival(
 }
 
 /// The in-view outcome that a uniform `u` below the chance of any picks,
-/// by cumulative probability.
-fn in_view_outcome(in_view: &InView, u: f64) -> Option<Outcome> {
-    let mut acc = 0.0;
-    for o in &in_view.outcomes {
-        acc += o.p;
-        if u < acc {
-            return Some(*o);
-        }
-    }
-    in_view.outcomes.last().copied()
+/// by cumulative probability (`cdf`, the outcomes' running sums).
+fn in_view_outcome(in_view: &InView, cdf: &[f64], u: f64) -> Option<Outcome> {
+    let k = cdf.partition_point(|c| *c <= u);
+    in_view
+        .outcomes
+        .get(k.min(in_view.outcomes.len().saturating_sub(1)))
+        .copied()
 }
 
 /// The draws a trip's plan takes: its legs' durations (`trips`), and the
@@ -290,7 +298,8 @@ fn trip_plan(setup: &Setup, start: Start, exit: usize, rng: &mut Streams) -> Vec
         contests: &mut rng.contests,
     };
     let laws = (&setup.delivery, &setup.homing);
-    let Some(mut o) = seen.and_then(|w| in_view_outcome(&legs.in_view, w)) else {
+    let Some(mut o) = seen.and_then(|w| in_view_outcome(&legs.in_view, &setup.in_view_cdf, w))
+    else {
         let w: f64 = rng.on_leg.random();
         return search_plan(legs, exit, &setup.unseen, (u, w), laws, draws);
     };
@@ -315,7 +324,7 @@ fn trip_plan(setup: &Setup, start: Start, exit: usize, rng: &mut Streams) -> Vec
         if at <= legs.timeout {
             let w: f64 = rng.in_view.random();
             if w < chance {
-                if let Some(next) = in_view_outcome(&legs.in_view, w) {
+                if let Some(next) = in_view_outcome(&legs.in_view, &setup.in_view_cdf, w) {
                     o = next;
                     continue;
                 }

@@ -386,9 +386,11 @@ pub struct Outcome {
     pub p: f64,
     /// The race for the item with the other robots that take it
     /// (`competition`): lost with chance `contest.lost`, after
-    /// `lost_after` ticks of Capture.
+    /// `lost_after` ticks of Capture; its item is taken at `take_rate`
+    /// per second (`Layout::take_rate`).
     pub contest: Contest,
     pub lost_after: usize,
+    pub take_rate: f64,
 }
 
 impl InView {
@@ -409,7 +411,7 @@ impl InView {
         for k in 0..VIEW_RINGS {
             let rho = (k as f64 + 0.5) * dr;
             // The ring's cells: expected items, and each one's outcome.
-            let cells: Vec<(f64, usize, usize, Contest)> = (0..VIEW_DIRECTIONS)
+            let cells: Vec<(f64, usize, usize, Contest, f64)> = (0..VIEW_DIRECTIONS)
                 .filter_map(|j| {
                     let phi = (j as f64 + 0.5) * dphi;
                     // The spot at (spot, 0) from the centre; phi = 0 points outwards.
@@ -424,8 +426,9 @@ impl InView {
                     let turn = (phi - std::f64::consts::PI).abs();
                     let capture = turn / omega + (rho - touch).max(0.0) / v;
                     let delivery = ((d - cfg.nest_radius).max(0.0) + depth) / v;
-                    let contest = Contest::new(layout.take_rate(d), capture);
-                    (items > 0.0).then_some((items, ticks(capture), ticks(delivery), contest))
+                    let take = layout.take_rate(d);
+                    let contest = Contest::new(take, capture);
+                    (items > 0.0).then_some((items, ticks(capture), ticks(delivery), contest, take))
                 })
                 .collect();
             let ring: f64 = cells.iter().map(|c| c.0).sum();
@@ -434,13 +437,14 @@ impl InView {
             }
             // Nearest in this ring: beyond the rings inside, not beyond this one.
             let p = (-seen).exp() - (-(seen + ring)).exp();
-            for (items, capture, delivery, contest) in cells {
+            for (items, capture, delivery, contest, take_rate) in cells {
                 outcomes.push(Outcome {
                     capture,
                     delivery,
                     p: p * items / ring,
                     contest,
                     lost_after: contest.lost_after_ticks(dt),
+                    take_rate,
                 });
             }
             seen += ring;

@@ -11,7 +11,7 @@
 use crate::competition::Contest;
 use crate::encounter::{reflection_turn_s, side_step_cycle, Encounters};
 use crate::geometry::{arrival_depth, TickPmf, TravelLaws};
-use crate::harvest::{InView, Layout, SearchHazard};
+use crate::harvest::{InView, Layout, Outcome, SearchHazard};
 use crate::solver::Feedback;
 use kernel::world::State;
 use kernel::Config;
@@ -203,6 +203,67 @@ fn search_contests(
     (by_tick, with_ticks(roaming))
 }
 
+/// Outcomes whose capture is delayed by `delay` (independent of the
+/// outcome), each race run again for its longer capture, merged by their
+/// (capture, delivery) ticks (their races averaged by weight); delays
+/// less likely than 1e-12 are dropped and their share given back to the
+/// outcome's undelayed capture, so the outcomes keep their total.
+fn delay_captures(outcomes: &[Outcome], delay: &TickPmf, dt: f64) -> Vec<Outcome> {
+    let delays: Vec<(usize, f64)> = delay
+        .p
+        .iter()
+        .copied()
+        .enumerate()
+        .filter(|(_, pd)| *pd > 1e-12)
+        .collect();
+    let longest = delays.last().map_or(0, |d| d.0);
+    let captures = outcomes.iter().map(|o| o.capture).max().unwrap_or(0) + longest + 1;
+    let deliveries = outcomes.iter().map(|o| o.delivery).max().unwrap_or(0) + 1;
+    // (p, p lost, p lost x seconds to the loss, p x take rate) by
+    // (capture, delivery) ticks, dense: the merge's order is the ticks'.
+    let mut merged = vec![[0.0f64; 4]; captures * deliveries];
+    let mut add = |o: &Outcome, capture: usize, p: f64| {
+        let c = Contest::new(o.take_rate, capture as f64 * dt);
+        let m = &mut merged[capture * deliveries + o.delivery];
+        m[0] += p;
+        m[1] += p * c.lost;
+        m[2] += p * c.lost * c.lost_after_s;
+        m[3] += p * o.take_rate;
+    };
+    for o in outcomes {
+        let mut kept = 0.0;
+        for &(d, pd) in &delays {
+            add(o, o.capture + d, o.p * pd);
+            kept += pd;
+        }
+        add(o, o.capture, o.p * (1.0 - kept));
+    }
+    merged
+        .into_iter()
+        .enumerate()
+        .filter(|(_, m)| m[0] > 0.0)
+        .map(|(k, m)| {
+            let (capture, delivery) = (k / deliveries, k % deliveries);
+            let contest = Contest {
+                lost: m[1] / m[0],
+                lost_after_s: if m[1] > 0.0 {
+                    m[2] / m[1]
+                } else {
+                    0.5 * capture as f64 * dt
+                },
+            };
+            Outcome {
+                capture,
+                delivery,
+                p: m[0],
+                contest,
+                lost_after: contest.lost_after_ticks(dt),
+                take_rate: m[3] / m[0],
+            }
+        })
+        .collect()
+}
+
 /// The law of a duration given that it is not zero ticks.
 fn outside(pmf: &TickPmf) -> TickPmf {
     let rest = 1.0 - pmf.p[0];
@@ -247,6 +308,13 @@ impl TripLegs {
         for o in &mut in_view.outcomes {
             o.delivery += slide;
         }
+        // Leaving the rim for the item, a foot-bot meets its neighbour as
+        // an outward departure does (`rim_exit`), side-steps and heads for
+        // the item again: a geometric number of side-steps before it gets
+        // out (docs/model.md 13.2, "Item competition").
+        let again = TickPmf::fixed(0).delayed(cycle, dt);
+        let held = TickPmf::fixed(0).retried(&again, enc.in_view_start_blocked(fb.standing));
+        in_view.outcomes = delay_captures(&in_view.outcomes, &held, dt);
         let search = SearchHazard::with_layout(cfg, laws, &layout);
         let exit_rim = rim_exit(
             laws,
@@ -437,6 +505,24 @@ impl TripKernels {
         // are the start's, turn included); if none is, it searches from
         // there. Past T2 it goes home.
         let chance = in_view.chance();
+        // One look's outcomes by offset from it: grabbed after `capture`,
+        // home after `capture + delivery`, lost after `lost_after`.
+        let (mut grab_at, mut home_at, mut lose_at) =
+            (vec![0.0; len], vec![0.0; len], vec![0.0; len]);
+        for o in &in_view.outcomes {
+            let kept = o.p * (1.0 - o.contest.lost);
+            grab_at[o.capture] += kept;
+            home_at[o.capture + o.delivery] += kept;
+            lose_at[o.lost_after] += o.p * o.contest.lost;
+        }
+        let support = |v: &[f64]| -> Vec<(usize, f64)> {
+            v.iter()
+                .copied()
+                .enumerate()
+                .filter(|(_, x)| *x > 0.0)
+                .collect()
+        };
+        let (grab_at, home_at, lose_at) = (support(&grab_at), support(&home_at), support(&lose_at));
         let mut looking = vec![0.0; len];
         looking[0] = 1.0;
         let mut losses = 0.0;
@@ -452,14 +538,17 @@ impl TripKernels {
             if a > 0 {
                 starts[a] += m * (1.0 - chance);
             }
-            for o in &in_view.outcomes {
-                let (kept, lost) = (m * o.p * (1.0 - o.contest.lost), m * o.p * o.contest.lost);
-                capture_in[a] += m * o.p;
-                grabbed_at_once[a + o.capture] += kept;
-                home_at_once[a + o.capture + o.delivery] += kept;
-                leave_lost[a + o.lost_after] += lost;
-                looking[a + o.lost_after] += lost;
-                losses += lost;
+            capture_in[a] += m * chance;
+            for &(d, x) in &grab_at {
+                grabbed_at_once[a + d] += m * x;
+            }
+            for &(d, x) in &home_at {
+                home_at_once[a + d] += m * x;
+            }
+            for &(d, x) in &lose_at {
+                leave_lost[a + d] += m * x;
+                looking[a + d] += m * x;
+                losses += m * x;
             }
         }
 
@@ -672,6 +761,7 @@ mod tests {
             p: 1.0 / 3.0,
             contest: lost(0.5),
             lost_after: 2,
+            take_rate: 0.0,
         }];
         let k = TripKernels::new(&l, Start::Rim);
         for a in 0..k.len() {
@@ -690,6 +780,34 @@ mod tests {
         assert_eq!(no_loss.losses, 0.0);
         assert!(k.losses > 1.0 / 6.0 && k.success() < no_loss.success());
         assert!(k.mean_length() > no_loss.mean_length());
+    }
+
+    #[test]
+    fn a_delayed_capture_keeps_its_chance_and_loses_more() {
+        // Two outcomes, blocked with chance 0.4 for 5 ticks a time: the
+        // chances add up as before, the mean capture grows by
+        // 5 x 0.4 / 0.6 ticks, and the longer races lose more.
+        let o = |capture, delivery, p| crate::harvest::Outcome {
+            capture,
+            delivery,
+            p,
+            contest: Contest::new(0.05, capture as f64 * 0.1),
+            lost_after: 1,
+            take_rate: 0.05,
+        };
+        let before = [o(10, 3, 0.2), o(20, 4, 0.1)];
+        let held = TickPmf::fixed(0).retried(&TickPmf::fixed(5), 0.4);
+        let after = delay_captures(&before, &held, 0.1);
+        let total: f64 = after.iter().map(|o| o.p).sum();
+        assert!((total - 0.3).abs() < 1e-12, "{total}");
+        let mean = |v: &[crate::harvest::Outcome]| {
+            v.iter().map(|o| o.p * o.capture as f64).sum::<f64>() / 0.3
+        };
+        assert!((mean(&after) - mean(&before) - 5.0 * 0.4 / 0.6).abs() < 1e-6);
+        let lost =
+            |v: &[crate::harvest::Outcome]| v.iter().map(|o| o.p * o.contest.lost).sum::<f64>();
+        assert!(lost(&after) > lost(&before));
+        assert!(after.iter().all(|o| o.lost_after <= o.capture));
     }
 
     #[test]
