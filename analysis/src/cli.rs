@@ -224,8 +224,10 @@ pub struct MeanfieldArgs {
     /// targets; exit 1 if any world misses one.
     #[arg(long)]
     pub design: bool,
-    /// With --design: only these worlds (e.g. `lhs-03`, `starve`; repeatable).
-    #[arg(long = "world", requires = "design")]
+    /// With --design: only these worlds (e.g. `lhs-03`, `starve`;
+    /// repeatable). Without it: one world of the design around --config,
+    /// compared as a single cell with its curves, instead of --config itself.
+    #[arg(long = "world")]
     pub worlds: Vec<String>,
     /// Simulated runs (seeds first_seed, first_seed + 1, ...).
     #[arg(long, default_value_t = 200, value_parser = clap::value_parser!(u64).range(2..))]

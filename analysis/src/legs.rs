@@ -636,12 +636,7 @@ impl TraceSink for LegSink {
 pub fn command(args: &LegsArgs) -> Result<(), CliError> {
     let mut cfg = load_config_single(&args.config, &args.set)?;
     if let Some(name) = &args.world {
-        let worlds = model::design::worlds(&cfg);
-        cfg = worlds
-            .into_iter()
-            .find(|w| &w.name == name)
-            .ok_or_else(|| crate::meanfield::unknown_world(name))?
-            .cfg;
+        cfg = crate::meanfield::design_world(&cfg, name)?;
     }
     crate::study::set_threads(args.threads)?;
     let policy = args.policy;

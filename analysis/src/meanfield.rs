@@ -193,7 +193,7 @@ fn targets_json() -> serde_json::Value {
 /// The `meanfield` command: the table on stdout, the curves as JSON; or,
 /// with `--design`, every world of the design.
 pub fn command(args: &MeanfieldArgs) -> Result<(), CliError> {
-    let cfg = load_config_single(&args.config, &args.set)?;
+    let mut cfg = load_config_single(&args.config, &args.set)?;
     let opts = model::Options {
         stride: args.stride,
         depletion: !args.no_depletion,
@@ -201,13 +201,25 @@ pub fn command(args: &MeanfieldArgs) -> Result<(), CliError> {
         food_spread: args.food_spread,
     };
     crate::study::set_threads(args.threads)?;
-    let label = args
+    let mut label = args
         .config
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_default();
     if args.design {
         return design_command(args, &cfg, &label, opts);
+    }
+    match args.worlds.as_slice() {
+        [] => {}
+        [name] => {
+            cfg = design_world(&cfg, name)?;
+            label = format!("{name} (around {label})");
+        }
+        _ => {
+            return Err(CliError::Input(
+                "--world: one world without --design (several only with it)".into(),
+            ))
+        }
     }
     let policy = args.policy.unwrap_or(PolicyKind::Rtsm);
     let pb = crate::progress::runs(args.runs, args.quiet);
@@ -272,6 +284,15 @@ struct DesignCell {
     mean_trip_sim_s: f64,
     trip_success_model: f64,
     trip_success_sim: f64,
+}
+
+/// The world `name` of the design around `base`.
+pub fn design_world(base: &kernel::Config, name: &str) -> Result<kernel::Config, CliError> {
+    model::design::worlds(base)
+        .into_iter()
+        .find(|w| w.name == name)
+        .map(|w| w.cfg)
+        .ok_or_else(|| unknown_world(name))
 }
 
 /// The error for a `--world` the design does not have.

@@ -377,6 +377,38 @@ fn meanfield_writes_its_keys_and_rejects_bad_input() {
 }
 
 #[test]
+fn meanfield_compares_one_design_world_as_a_cell() {
+    // `--world` without `--design`: the single-cell comparison, with its
+    // curves, on that world of the design (lhs-09: 6 robots).
+    let out = scratch("mf-world.json");
+    let l4 = common::fixture("paper-L4.json");
+    let o = common::bin()
+        .args(["meanfield", "--config"])
+        .arg(&l4)
+        .args(["--world", "lhs-09", "--runs", "2", "--quiet", "--json"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.starts_with("lhs-09 (around paper-L4) rtsm"), "{text}");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    assert!(v["model"]["wait"].as_array().is_some_and(|a| !a.is_empty()));
+    let l4 = l4.to_str().unwrap();
+    let bad = scratch("mf-world-bad.json");
+    for extra in [
+        &["--world", "nowhere"][..],
+        &["--world", "lhs-01", "--world", "lhs-02"],
+    ] {
+        let mut args = vec!["meanfield", "--config", l4, "--runs", "2"];
+        args.extend_from_slice(extra);
+        args.extend_from_slice(&["--json", bad.to_str().unwrap()]);
+        common::rejects(&args, "--world", Some(&bad));
+    }
+}
+
+#[test]
 fn meanfield_design_judges_every_cell_and_keeps_its_output() {
     let out = scratch("design.json");
     let l4 = common::fixture("paper-L4.json");
