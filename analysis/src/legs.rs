@@ -288,7 +288,6 @@ fn bearing(centre: [f64; 2], p0: [f64; 2], v: [f64; 2], t: f64) -> f64 {
     (p0[1] + v[1] * t - centre[1]).atan2(p0[0] + v[0] * t - centre[0])
 }
 
-/// A trace sink that keeps the tally, not the records.
 /// How a capture began: `at_start` if its item was in view as the trip
 /// began (within `AT_START_S` of leaving Wait), else sighted while
 /// searching; and the zone (nest, rim band, outside) the robot was in.
@@ -332,6 +331,7 @@ impl Races {
     }
 }
 
+/// A trace sink that keeps the tally, not the records.
 struct LegSink {
     centre: [f64; 2],
     radii: [f64; 2],

@@ -14,7 +14,7 @@
 
 use crate::encounter::Encounters;
 use crate::geometry::{TickPmf, TravelLaws};
-use crate::harvest::{InView, Outcome};
+use crate::harvest::Outcome;
 use crate::solver::Feedback;
 use crate::trip::{Start, TripLegs};
 use kernel::allocation::{
@@ -196,14 +196,19 @@ fn arrival(
     State::Deposit
 }
 
-/// The in-view outcome that a uniform `u` below the chance of any picks,
-/// by cumulative probability (`cdf`, the outcomes' running sums).
-fn in_view_outcome(in_view: &InView, cdf: &[f64], u: f64) -> Option<Outcome> {
-    let k = cdf.partition_point(|c| *c <= u);
-    in_view
-        .outcomes
-        .get(k.min(in_view.outcomes.len().saturating_sub(1)))
-        .copied()
+impl Setup {
+    /// One look from where a robot stands on the rim: an item in view with
+    /// the in-view chance, and which (by cumulative probability), from the
+    /// `in_view` stream; no draw where nothing can be in view.
+    fn look(&self, in_view: &mut ChaCha8Rng) -> Option<Outcome> {
+        let outcomes = &self.legs.in_view.outcomes;
+        if self.legs.in_view.chance() <= 0.0 {
+            return None;
+        }
+        let w: f64 = in_view.random();
+        let k = self.in_view_cdf.partition_point(|c| *c <= w);
+        (k < outcomes.len()).then(|| outcomes[k])
+    }
 }
 
 /// The draws a trip's plan takes: its legs' durations (`trips`), and the
@@ -285,21 +290,16 @@ fn search_plan(
 fn trip_plan(setup: &Setup, start: Start, exit: usize, rng: &mut Streams) -> Vec<(usize, Step)> {
     let legs = &setup.legs;
     let u: f64 = rng.trips.random();
-    let chance = legs.in_view.chance();
     let seen = match start {
-        Start::Rim if chance > 0.0 => {
-            let w: f64 = rng.in_view.random();
-            (w < chance).then_some(w)
-        }
-        _ => None,
+        Start::Rim => setup.look(&mut rng.in_view),
+        Start::Lattice => None,
     };
     let draws = PlanDraws {
         trips: &mut rng.trips,
         contests: &mut rng.contests,
     };
     let laws = (&setup.delivery, &setup.homing);
-    let Some(mut o) = seen.and_then(|w| in_view_outcome(&legs.in_view, &setup.in_view_cdf, w))
-    else {
+    let Some(mut o) = seen else {
         let w: f64 = rng.on_leg.random();
         return search_plan(legs, exit, &setup.unseen, (u, w), laws, draws);
     };
@@ -322,12 +322,9 @@ fn trip_plan(setup: &Setup, start: Start, exit: usize, rng: &mut Streams) -> Vec
         at += o.lost_after;
         plan.push((at, Step::To(State::Search)));
         if at <= legs.timeout {
-            let w: f64 = rng.in_view.random();
-            if w < chance {
-                if let Some(next) = in_view_outcome(&legs.in_view, &setup.in_view_cdf, w) {
-                    o = next;
-                    continue;
-                }
+            if let Some(next) = setup.look(&mut rng.in_view) {
+                o = next;
+                continue;
             }
         }
         let (u, w) = (draws.contests.random(), rng.on_leg.random());

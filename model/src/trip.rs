@@ -378,14 +378,13 @@ impl TripLegs {
 /// One search, by ticks `tau` since it began: still searching
 /// (`searching[tau]`), and its sightings in tick tau whose capture grabs
 /// the item and whose capture loses it (`competition`), the lost ones
-/// searching again `lost_after[tau]` ticks later, their clock since the
-/// start running on (the sighting hazard is by time out, and a capture
-/// lost near the nest is still near it).
+/// searching again `TripLegs::contest_at(tau)`'s ticks later, their clock
+/// since the start running on (the sighting hazard is by time out, and a
+/// capture lost near the nest is still near it).
 struct Cohort {
     searching: Vec<f64>,
     grabbed: Vec<f64>,
     lost: Vec<f64>,
-    lost_after: Vec<usize>,
 }
 
 impl Cohort {
@@ -394,7 +393,6 @@ impl Cohort {
             searching: vec![0.0; k2 + 1],
             grabbed: vec![0.0; k2 + 1],
             lost: vec![0.0; k2 + 1],
-            lost_after: vec![0; k2 + 1],
         };
         let mut back = vec![0.0; k2 + 1];
         c.searching[0] = 1.0;
@@ -403,7 +401,6 @@ impl Cohort {
             let sighted = c.searching[tau - 1] * legs.search.at(tau);
             c.grabbed[tau] = sighted * (1.0 - contest.lost);
             c.lost[tau] = sighted * contest.lost;
-            c.lost_after[tau] = after;
             if tau + after <= k2 {
                 back[tau + after] += c.lost[tau];
             }
@@ -472,7 +469,7 @@ impl TripKernels {
             .outcomes
             .iter()
             .map(|o| o.lost_after)
-            .chain(cohort.lost_after.iter().copied())
+            .chain((1..=k2).map(|tau| legs.contest_at(tau).1))
             .max()
             .unwrap_or(0);
         let len =
@@ -574,7 +571,7 @@ impl TripKernels {
                 if lost > 0.0 {
                     losses += lost;
                     capture_in[a] += lost;
-                    let back = a + cohort.lost_after[tau];
+                    let back = a + legs.contest_at(tau).1;
                     leave_lost[back] += lost;
                     if back > k2 {
                         late[back] += lost;
