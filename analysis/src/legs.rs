@@ -343,15 +343,18 @@ struct LegSink {
     end: f64,
     tally: Tally,
     trips: Vec<Trip>,
-    /// Each robot's last segment (p0, v, t0, state), for where an
-    /// avoidance happened.
-    last: Vec<([f64; 2], [f64; 2], f64, State)>,
-    /// The last grab (time, item): the kernel traces the losers' `Lost`
-    /// right after the winner's `Grab`.
-    last_grab: Option<(f64, u64)>,
-    /// The winner's capture start at the last grab; each robot's trip
-    /// start (its last Wait -> Search) and current capture's start.
-    last_winner: Option<CaptureStart>,
+    /// Each robot's last segment's state.
+    prev: Vec<State>,
+    /// A segment is traced when it ends, so an event names a segment not
+    /// yet written: each robot's avoidances and lost race wait for it
+    /// (the kernel traces the event, then closes the segment at once).
+    pending_avoid: Vec<Vec<f64>>,
+    pending_race: Vec<Option<usize>>,
+    /// The last grab (time, item, winner): the kernel traces the losers'
+    /// `Lost` right after the winner's `Grab`.
+    last_grab: Option<(f64, u64, usize)>,
+    /// Each robot's trip start (its last Wait -> Search) and current
+    /// capture's start.
     departed: Vec<f64>,
     capture: Vec<Option<CaptureStart>>,
 }
@@ -367,9 +370,10 @@ impl LegSink {
             end: cfg.duration(),
             tally: Tally::default(),
             trips: vec![Trip::default(); cfg.n_robots],
-            last: vec![([0.0; 2], [0.0; 2], 0.0, State::Wait); cfg.n_robots],
+            prev: vec![State::Wait; cfg.n_robots],
+            pending_avoid: vec![Vec::new(); cfg.n_robots],
+            pending_race: vec![None; cfg.n_robots],
             last_grab: None,
-            last_winner: None,
             departed: vec![0.0; cfg.n_robots],
             capture: vec![None; cfg.n_robots],
         }
@@ -476,8 +480,7 @@ impl LegSink {
         let dur = s.t1 - s.t0;
         let state = s.state;
         let i = state.index();
-        let prev = self.last[s.robot].3;
-        self.last[s.robot] = (s.p0, s.v, s.t0, state);
+        let prev = std::mem::replace(&mut self.prev[s.robot], state);
         if state == State::Search && prev == State::Wait {
             self.departed[s.robot] = s.t0;
         }
@@ -489,6 +492,9 @@ impl LegSink {
             };
             self.tally.races.begun[usize::from(start.at_start)][start.zone] += 1;
             self.capture[s.robot] = Some(start);
+        }
+        if let Some(winner) = self.pending_race[s.robot].take() {
+            self.race_lost(s.robot, winner, s.t1);
         }
         let trip = &mut self.trips[s.robot];
         if state == State::Search && prev == State::Wait {
@@ -568,13 +574,31 @@ impl LegSink {
         if trip.on && state == State::Deposit {
             trip.length += dur;
         }
+        for t in std::mem::take(&mut self.pending_avoid[s.robot]) {
+            self.avoidance(s, t);
+        }
     }
 
-    fn avoidance(&mut self, robot: usize, t: f64) {
-        let (p0, v, t0, state) = self.last[robot];
-        let p = [p0[0] + v[0] * (t - t0), p0[1] + v[1] * (t - t0)];
+    /// Robot `loser` lost its item at `t` to `winner`'s grab: the race by
+    /// how each capture began.
+    fn race_lost(&mut self, loser: usize, winner: usize, t: f64) {
+        if let (Some(l), Some(w)) = (self.capture[loser], self.capture[winner]) {
+            let r = &mut self.tally.races;
+            r.lost[usize::from(l.at_start)][l.zone] += 1;
+            r.winner_at_start += u64::from(w.at_start);
+            r.winner_lead_s += l.t - w.t;
+            r.loser_capture_s += t - l.t;
+            r.close += u64::from((l.t - w.t).abs() < 1.0);
+        }
+    }
+
+    /// An avoidance at `t` on segment `s` (which holds t).
+    fn avoidance(&mut self, s: &kernel::trace::Segment, t: f64) {
+        let robot = s.robot;
+        let p = [s.p0[0] + s.v[0] * (t - s.t0), s.p0[1] + s.v[1] * (t - s.t0)];
         let z = self.zone_of(p);
-        self.tally.avoid[state.index()][z] += 1;
+        self.tally.avoid[s.state.index()][z] += 1;
+        let state = s.state;
         let trip = &mut self.trips[robot];
         if trip.on && state == State::Delivery && trip.entry.is_some() {
             trip.band_avoid += 1;
@@ -595,7 +619,7 @@ impl TraceSink for LegSink {
             Record::Segment(s) => self.segment(s),
             Record::Event(e) if e.kind == EventKind::Avoid => {
                 if let Some(robot) = e.robot {
-                    self.avoidance(robot, e.t);
+                    self.pending_avoid[robot].push(e.t);
                 }
             }
             Record::Food(f) => {
@@ -607,22 +631,17 @@ impl TraceSink for LegSink {
                 }
             }
             Record::Event(e) if e.kind == EventKind::Grab => {
-                self.last_grab = e.other.map(|item| (e.t, item));
-                self.last_winner = e.robot.and_then(|r| self.capture[r]);
+                self.last_grab = e.other.zip(e.robot).map(|(item, r)| (e.t, item, r));
             }
             Record::Event(e) if e.kind == EventKind::Lost => {
                 if let Some(robot) = e.robot {
                     self.tally.lost += 1;
-                    if e.other.is_some() && self.last_grab == e.other.map(|item| (e.t, item)) {
-                        self.tally.lost_taken += 1;
-                        if let (Some(l), Some(w)) = (self.capture[robot], self.last_winner) {
-                            let r = &mut self.tally.races;
-                            r.lost[usize::from(l.at_start)][l.zone] += 1;
-                            r.winner_at_start += u64::from(w.at_start);
-                            r.winner_lead_s += l.t - w.t;
-                            r.loser_capture_s += e.t - l.t;
-                            r.close += u64::from((l.t - w.t).abs() < 1.0);
+                    match self.last_grab {
+                        Some((t, item, winner)) if t == e.t && e.other == Some(item) => {
+                            self.tally.lost_taken += 1;
+                            self.pending_race[robot] = Some(winner);
                         }
+                        _ => {}
                     }
                     self.trips[robot].lost |= self.trips[robot].on;
                 }
@@ -922,8 +941,16 @@ mod tests {
 
     /// Robot 0's straight segment from `p0` at velocity `v` in `state`.
     fn seg(t0: f64, t1: f64, p0: [f64; 2], v: [f64; 2], state: State) -> Record {
+        seg_of(0, t0, t1, p0, v, state)
+    }
+
+    fn seg1(t0: f64, t1: f64, p0: [f64; 2], v: [f64; 2], state: State) -> Record {
+        seg_of(1, t0, t1, p0, v, state)
+    }
+
+    fn seg_of(robot: usize, t0: f64, t1: f64, p0: [f64; 2], v: [f64; 2], state: State) -> Record {
         Record::Segment(kernel::trace::Segment {
-            robot: 0,
+            robot,
             t0,
             t1,
             p0,
@@ -997,19 +1024,22 @@ mod tests {
         sink.write(&seg(0.0, 10.0, [2.7, 2.0], still, State::Wait));
         sink.write(&seg(10.0, 22.0, [2.7, 2.0], [0.1, 0.0], State::Search));
         sink.write(&seg(22.0, 32.0, [3.9, 2.0], [0.0, 0.1], State::Search));
-        sink.write(&seg(32.0, 33.0, [3.9, 3.0], [0.0, 0.1], State::Capture));
+        // In the kernel's order: the grab, the winner's capture segment
+        // (robot 1, begun at 32.5), the loss, the loser's segment.
         sink.write(&Record::Event(kernel::trace::EventRecord {
             t: 33.0,
             kind: EventKind::Grab,
             robot: Some(1),
             other: Some(7),
         }));
+        sink.write(&seg1(32.5, 33.0, [3.9, 3.2], [0.0, -0.1], State::Capture));
         sink.write(&Record::Event(kernel::trace::EventRecord {
             t: 33.0,
             kind: EventKind::Lost,
             robot: Some(0),
             other: Some(7),
         }));
+        sink.write(&seg(32.0, 33.0, [3.9, 3.0], [0.0, 0.1], State::Capture));
         sink.write(&seg(33.0, 40.0, [3.9, 3.1], [-0.1, 0.0], State::Search));
         sink.write(&seg(40.0, 41.0, [3.2, 3.1], still, State::Capture));
         sink.write(&seg(
@@ -1033,6 +1063,14 @@ mod tests {
         );
         assert_eq!((t.lost, t.lost_taken), (1, 1));
         assert_eq!(t.trips_by_loss, [[0, 0], [0, 1]]);
+        // The race is the loser's one-segment capture, traced after the
+        // loss: sighted while searching, outside, 1 s long, the winner's
+        // begun 0.5 s after it.
+        let r = &t.races;
+        assert_eq!(r.lost, [[0, 0, 1], [0, 0, 0]]);
+        assert!((r.loser_capture_s - 1.0).abs() < 1e-9, "{r:?}");
+        assert!((r.winner_lead_s + 0.5).abs() < 1e-9, "{r:?}");
+        assert_eq!((r.close, r.winner_at_start), (1, 0));
     }
 
     #[test]
@@ -1058,7 +1096,7 @@ mod tests {
         let entry = 30.0 + (far - band) / 0.1;
         sink.write(&seg(30.0, 31.0, start, inward, State::Delivery));
         let later = [start[0] + inward[0], start[1] + inward[1]];
-        sink.write(&seg(31.0, entry + 25.0, later, inward, State::Delivery));
+        // The kernel traces an event before the segment that holds it.
         for t in [entry + 1.0, entry + 2.0] {
             sink.write(&Record::Event(kernel::trace::EventRecord {
                 t,
@@ -1067,6 +1105,7 @@ mod tests {
                 other: Some(1),
             }));
         }
+        sink.write(&seg(31.0, entry + 25.0, later, inward, State::Delivery));
         let home = [c[0] + (r - 0.05) * a.cos(), c[1] + (r - 0.05) * a.sin()];
         sink.write(&seg(
             entry + 25.0,
