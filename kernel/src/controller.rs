@@ -181,15 +181,7 @@ impl Sim<'_> {
                 self.trace_event(EventKind::Decision, Some(i), None);
                 self.diag.trips += 1;
                 self.world.robots[i].trip_start = t;
-                self.set_state(i, State::Search);
-                if ir {
-                    // The reference leaves on a uniformly random heading
-                    // (an in-place turn), then looks ahead.
-                    let u: f64 = self.world.streams[i].heading.random();
-                    self.turn(i, wrap(std::f64::consts::TAU * u), AfterTurn::Walk);
-                } else {
-                    self.evade(i);
-                }
+                self.depart(i);
             }
             Event::CellCross { .. }
             | Event::Window { .. }
@@ -898,6 +890,19 @@ impl Sim<'_> {
             if self.world.robots[j].state == State::Search {
                 self.touched.push(j);
             }
+        }
+    }
+
+    /// Robot `i` leaves Wait on a trip (its decision succeeded).
+    pub(crate) fn depart(&mut self, i: usize) {
+        self.set_state(i, State::Search);
+        if self.ir() {
+            // The reference leaves on a uniformly random heading (an
+            // in-place turn), then looks ahead.
+            let u: f64 = self.world.streams[i].heading.random();
+            self.turn(i, wrap(std::f64::consts::TAU * u), AfterTurn::Walk);
+        } else {
+            self.evade(i);
         }
     }
 

@@ -1,19 +1,22 @@
 //! Scenes: a few robots placed by hand and run by the kernel's own
 //! controller, for what the mean-field model must know of one robot's
-//! manoeuvres and no closed form gives. The one scene so far is a loaded
+//! manoeuvres and no closed form gives. The first scene is a loaded
 //! foot-bot threading the crowd that stands on the nest's rim: its IR ring,
 //! its in-place turns onto the reference's heading grid, its side-steps and
 //! its ground sensors are the kernel's, so the model's rim (docs/model.md
 //! §13.2, "Threading the crowd") is the robot's, not a sketch of it.
 //!
-//! A scene is a pure function of its inputs, like a run: the crowd never
-//! leaves (F is held above F_d, where every P_f is 0), nothing else moves.
+//! A scene is a pure function of its inputs, like a run: the crowd does
+//! not decide (F is held above F_d, where every P_f is 0), and nothing
+//! moves but the one robot followed. The second scene sends one of the
+//! crowd off on a trip with an item in view: its capture out through the
+//! crowd.
 
 use crate::allocation::Policy;
 use crate::config::Config;
 use crate::geometry::Vec2;
 use crate::sim::{RunError, RunOptions, Sim};
-use crate::trace::NoTrace;
+use crate::trace::{EventKind, NoTrace, Record, TraceSink};
 use crate::world::{State, World};
 use crate::PolicyKind;
 
@@ -41,25 +44,14 @@ pub fn rim_arrival(
     horizon: f64,
     seed: u64,
 ) -> Result<Arrival, RunError> {
-    let mut c = cfg.clone();
-    c.n_robots = standing.len() + 1;
-    c.mission_steps = (horizon / c.control_period).ceil().max(1.0) as u64;
-    // Nobody decides: S <= 0 everywhere in the scene's short mission.
-    c.initial_food = c.desired_food.max(c.buffer_food) + 1e6;
+    let mut c = scene_config(cfg, standing.len() + 1, horizon);
     // Once in, the arrival stays in Deposit, so its `since` is its arrival.
     c.deposit_time = 2.0 * horizon + 1.0;
     let mut world = World::new(&c, seed).ok_or(RunError::Placement(c.n_robots))?;
-    let centre = world.nest_c;
-    for (r, &p) in world
-        .robots
-        .iter_mut()
-        .zip(std::iter::once(&start).chain(standing))
-    {
-        let to_centre = centre - p;
-        r.p = p;
-        r.seg_p0 = p;
-        r.set_turn(to_centre.y.atan2(to_centre.x), 0.0);
-    }
+    let at: Vec<Vec2> = std::iter::once(start)
+        .chain(standing.iter().copied())
+        .collect();
+    place(&mut world, &at);
     let policy: Box<dyn Policy> = PolicyKind::Frtm.build(&c, seed);
     let mut sink = NoTrace;
     let mut sim = Sim::with_world(&c, policy, world, &mut sink, RunOptions::default());
@@ -73,6 +65,95 @@ pub fn rim_arrival(
         avoidances: r.avoidances,
         at: r.pos(in_nest_s.unwrap_or(horizon)),
     })
+}
+
+/// What became of one capture from the rim.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RimCapture {
+    /// When (s from the start) the robot grabbed the item; `None` if not
+    /// within the horizon.
+    pub grab_s: Option<f64>,
+    /// Its avoidances until then (or until the horizon).
+    pub avoidances: u64,
+}
+
+/// Robot 0 of `standing` (all waiting on the rim) sets off on a trip as a
+/// successful decision sends a robot off, with one item in view at
+/// `item`; the others stay. Followed until it grabs the item or `horizon`
+/// seconds have passed: how long a capture that starts in the crowd takes
+/// to get out to its item.
+pub fn rim_capture(
+    cfg: &Config,
+    standing: &[Vec2],
+    item: Vec2,
+    horizon: f64,
+    seed: u64,
+) -> Result<RimCapture, RunError> {
+    let mut c = scene_config(cfg, standing.len(), horizon);
+    c.n_food = 1;
+    // Placed by hand: a crowd larger than the start's random placement
+    // fits in the nest still stands where the chain put it.
+    let sites: Vec<[f64; 2]> = standing.iter().map(|p| [p.x, p.y]).collect();
+    let mut world = World::at_sites(&c, seed, &sites);
+    place(&mut world, standing);
+    world.food[0].p = item;
+    let policy: Box<dyn Policy> = PolicyKind::Frtm.build(&c, seed);
+    let mut sink = GrabWatch::default();
+    let mut sim = Sim::with_world(&c, policy, world, &mut sink, RunOptions::default());
+    sim.depart(0);
+    sim.start(seed);
+    sim.run_loop()?;
+    Ok(RimCapture {
+        grab_s: sink.grab_s,
+        avoidances: sink.avoidances,
+    })
+}
+
+/// Robot 0's first grab, and its avoidances before it.
+#[derive(Default)]
+struct GrabWatch {
+    grab_s: Option<f64>,
+    avoidances: u64,
+}
+
+impl TraceSink for GrabWatch {
+    fn enabled(&self) -> bool {
+        true
+    }
+
+    fn write(&mut self, record: &Record) {
+        if let Record::Event(e) = record {
+            if e.robot != Some(0) || self.grab_s.is_some() {
+                return;
+            }
+            match e.kind {
+                EventKind::Grab => self.grab_s = Some(e.t),
+                EventKind::Avoid => self.avoidances += 1,
+                _ => {}
+            }
+        }
+    }
+}
+
+/// A scene's config: `n` robots, a mission of `horizon`, and F held so
+/// far above F_d that nobody decides (S <= 0 throughout).
+fn scene_config(cfg: &Config, n: usize, horizon: f64) -> Config {
+    let mut c = cfg.clone();
+    c.n_robots = n;
+    c.mission_steps = (horizon / c.control_period).ceil().max(1.0) as u64;
+    c.initial_food = c.desired_food.max(c.buffer_food) + 1e6;
+    c
+}
+
+/// Robots at `at` (in order), each facing the nest centre.
+fn place(world: &mut World, at: &[Vec2]) {
+    let centre = world.nest_c;
+    for (r, &p) in world.robots.iter_mut().zip(at) {
+        let to_centre = centre - p;
+        r.p = p;
+        r.seg_p0 = p;
+        r.set_turn(to_centre.y.atan2(to_centre.x), 0.0);
+    }
 }
 
 #[cfg(test)]
@@ -114,5 +195,33 @@ mod tests {
         assert!(a.avoidances >= 1, "{a:?}");
         let t = a.in_nest_s.expect("in the nest");
         assert!(t > (0.3 + 0.063) / cfg.robot_speed, "{a:?}");
+    }
+
+    /// A robot leaving the rim for an item straight out grabs it after its
+    /// departure's turn and the drive, avoiding nobody; a robot standing
+    /// on its way (a held arrival in front of the crowd) costs it time and
+    /// at least one avoidance.
+    #[test]
+    fn a_capture_out_of_the_crowd_goes_round_a_robot_in_front() {
+        let cfg = foot_bot();
+        let c = Vec2::from(cfg.nest_center());
+        let ring = cfg.nest_radius - cfg.ground_sensors[0][0];
+        let left = c + Vec2::new(ring, 0.0);
+        let item = c + Vec2::new(cfg.nest_radius + 0.4, 0.0);
+        let alone = rim_capture(&cfg, &[left], item, 60.0, 1).unwrap();
+        let grab = alone.grab_s.expect("grabbed");
+        assert_eq!(alone.avoidances, 0, "{alone:?}");
+        // A half turn at most, then the drive to touching distance, to a
+        // couple of control ticks.
+        let turn = std::f64::consts::PI / cfg.turn_rate();
+        let drive = (item - left).norm() / cfg.robot_speed;
+        assert!(grab <= turn + drive + 0.3, "{grab} vs {turn} + {drive}");
+        let held = c + Vec2::new(cfg.nest_radius + 0.15, 0.0);
+        let around = rim_capture(&cfg, &[left, held], item, 60.0, 1).unwrap();
+        assert!(around.avoidances >= 1, "{around:?}");
+        assert!(
+            around.grab_s.expect("grabbed") > grab,
+            "{around:?} vs {alone:?}"
+        );
     }
 }

@@ -400,6 +400,16 @@ impl World {
             }
             StartPlacement::Random => random_start(cfg, &mut placement)?,
         };
+        Some(Self::on_sites(cfg, seed, &sites, placement))
+    }
+
+    /// A world whose robots stand at `sites` (a scene's, placed by hand;
+    /// one per robot), the rest as [`World::new`] makes it.
+    pub(crate) fn at_sites(cfg: &Config, seed: u64, sites: &[[f64; 2]]) -> Self {
+        Self::on_sites(cfg, seed, sites, stream(seed, GLOBAL, Purpose::Placement))
+    }
+
+    fn on_sites(cfg: &Config, seed: u64, sites: &[[f64; 2]], mut placement: ChaCha8Rng) -> Self {
         let robots = (0..cfg.n_robots)
             .map(|i| {
                 let mut exp = stream(seed, i as u32, Purpose::Exponent);
@@ -453,7 +463,7 @@ impl World {
             let f = w.new_food(0.0);
             w.food.push(f);
         }
-        Some(w)
+        w
     }
 
     /// A fresh item, uniform over the points a robot centre can reach

@@ -11,7 +11,7 @@
 //! start lattice, spread over the nest's inside.
 
 use crate::geometry::TravelLaws;
-use crate::threading::Threading;
+use crate::threading::{CaptureDelay, Threading};
 use kernel::Config;
 
 /// A function of the crowd on the rim tabulated on a fine grid of crowd
@@ -559,6 +559,17 @@ impl Encounters {
             return t.at(standing).uniform.held;
         }
         self.rim_crowd(standing, trapped).trapped
+    }
+
+    /// What the crowd adds to the capture of an item in view by a robot
+    /// leaving it, with `standing` robots on the rim and `trapped` held in
+    /// front of it: the foot-bot's capture scenes (`threading`); `None`
+    /// for the contact robot, whose block is geometric
+    /// ([`in_view_start_blocked`](Self::in_view_start_blocked)).
+    pub fn in_view_capture(&self, standing: f64, trapped: f64) -> Option<CaptureDelay> {
+        self.threading
+            .as_ref()
+            .map(|t| t.at(standing).capture_with(trapped))
     }
 
     /// Avoidances per second of one trapped robot, with `standing` robots

@@ -34,7 +34,7 @@
 use crate::encounter::blocking_reach;
 use crate::geometry::arrival_depth;
 use kernel::geometry::Vec2;
-use kernel::scene::{rim_arrival, Arrival};
+use kernel::scene::{rim_arrival, rim_capture, Arrival, RimCapture};
 use kernel::Config;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -60,6 +60,11 @@ const TRAPPED_SEED: u64 = 0x0074_7261_7070_6564;
 /// How many held robots stand in front of the crowd in the own-gap
 /// arrivals' runs with trapped robots (level 0 is the plain own gap).
 pub const TRAPPED_LEVELS: [usize; 4] = [1, 2, 4, 8];
+/// The captures from the rim draw from a stream of their own, so the
+/// chain and its arrivals are as they were without them.
+const CAPTURE_SEED: u64 = 0x0063_6170_7475_7265;
+/// Quantiles kept of a capture's delay by the crowd.
+pub const CAPTURE_QUANTILES: usize = 16;
 
 /// What became of the arrivals of one kind at one crowd size.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -74,6 +79,53 @@ pub struct Outcome {
     pub held_rate: f64,
 }
 
+/// What the crowd costs a robot that leaves it for an item in view (the
+/// capture's time and avoidances with the crowd beyond the same capture's
+/// alone: `kernel::scene::rim_capture`, the leaver at a spot the chain
+/// vacates, its item uniform over the ground in camera range).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct CaptureDelay {
+    /// Mean extra seconds, and their quantiles at (j + 1/2) /
+    /// CAPTURE_QUANTILES (a capture not done within the horizon counts the
+    /// horizon).
+    pub extra_s: f64,
+    pub extra_quantiles: [f64; CAPTURE_QUANTILES],
+    /// Mean extra avoidances.
+    pub avoidances: f64,
+}
+
+impl CaptureDelay {
+    fn mix(self, o: CaptureDelay, w: f64) -> CaptureDelay {
+        let m = |p: f64, q: f64| p * (1.0 - w) + q * w;
+        let mut extra_quantiles = self.extra_quantiles;
+        for (q, r) in extra_quantiles.iter_mut().zip(&o.extra_quantiles) {
+            *q = m(*q, *r);
+        }
+        CaptureDelay {
+            extra_s: m(self.extra_s, o.extra_s),
+            extra_quantiles,
+            avoidances: m(self.avoidances, o.avoidances),
+        }
+    }
+
+    /// From the scenes' extra seconds and avoidances.
+    fn from_runs(extra: &[f64], avoidances: f64) -> Self {
+        let n = extra.len();
+        if n == 0 {
+            return Self::default();
+        }
+        let mut sorted = extra.to_vec();
+        sorted.sort_by(f64::total_cmp);
+        CaptureDelay {
+            extra_s: extra.iter().sum::<f64>() / n as f64,
+            extra_quantiles: std::array::from_fn(|j| {
+                sorted[((j as f64 + 0.5) / CAPTURE_QUANTILES as f64 * n as f64) as usize]
+            }),
+            avoidances: avoidances / n as f64,
+        }
+    }
+}
+
 /// What arrivals meet with a given number of robots standing: those from
 /// a uniform bearing, and those coming back by the gap they left through
 /// (a bearing uniform between its two neighbours, the crowd otherwise as
@@ -85,6 +137,11 @@ pub struct AtCrowd {
     /// The own-gap arrivals with [`TRAPPED_LEVELS`] held robots in front
     /// of the crowd: the mean number present, and what became of them.
     pub own_gap_trapped: [(f64, Outcome); TRAPPED_LEVELS.len()],
+    /// A capture of an item in view by a robot leaving this crowd, and
+    /// the same with [`TRAPPED_LEVELS`] held robots in front of the crowd
+    /// (the mean number present, and the delay).
+    pub capture: CaptureDelay,
+    pub capture_trapped: [(f64, CaptureDelay); TRAPPED_LEVELS.len()],
 }
 
 impl Outcome {
@@ -100,23 +157,41 @@ impl Outcome {
 }
 
 impl AtCrowd {
-    /// The own-gap outcome with `trapped` held robots in front of the
-    /// crowd: linear in the number present between the levels run, the
-    /// last level's beyond it.
-    pub fn own_gap_with(&self, trapped: f64) -> Outcome {
-        let mut below = (0.0, self.own_gap);
-        for &(present, outcome) in &self.own_gap_trapped {
-            if present <= below.0 {
-                continue;
-            }
-            if trapped <= present {
-                let w = ((trapped - below.0) / (present - below.0)).max(0.0);
-                return below.1.mix(outcome, w);
-            }
-            below = (present, outcome);
-        }
-        below.1
+    /// The capture's delay with `trapped` held robots in front of the
+    /// crowd (`with_held`).
+    pub fn capture_with(&self, trapped: f64) -> CaptureDelay {
+        with_held(
+            self.capture,
+            &self.capture_trapped,
+            trapped,
+            CaptureDelay::mix,
+        )
     }
+
+    /// The own-gap outcome with `trapped` held robots in front of the
+    /// crowd (`with_held`).
+    pub fn own_gap_with(&self, trapped: f64) -> Outcome {
+        with_held(self.own_gap, &self.own_gap_trapped, trapped, Outcome::mix)
+    }
+}
+
+/// A scene's outcome with `trapped` held robots in front of the crowd,
+/// from `none` (without them) and the `levels` run (mean number present,
+/// outcome): linear in the number present between the levels, the last
+/// level's beyond it.
+fn with_held<T: Copy>(none: T, levels: &[(f64, T)], trapped: f64, mix: fn(T, T, f64) -> T) -> T {
+    let mut below = (0.0, none);
+    for &(present, outcome) in levels {
+        if present <= below.0 {
+            continue;
+        }
+        if trapped <= present {
+            let w = ((trapped - below.0) / (present - below.0)).max(0.0);
+            return mix(below.1, outcome, w);
+        }
+        below = (present, outcome);
+    }
+    below.1
 }
 
 /// The foot-bot's arrivals with 0 to `n_robots - 1` robots standing.
@@ -175,6 +250,10 @@ impl Threading {
         let i = (u.floor() as usize).min(last.saturating_sub(1));
         let (a, b) = (self.by_crowd[i], self.by_crowd[(i + 1).min(last)]);
         let w = u - i as f64;
+        let mut capture_trapped = a.capture_trapped;
+        for (x, y) in capture_trapped.iter_mut().zip(&b.capture_trapped) {
+            *x = (x.0 * (1.0 - w) + y.0 * w, x.1.mix(y.1, w));
+        }
         let mut own_gap_trapped = a.own_gap_trapped;
         for (x, y) in own_gap_trapped.iter_mut().zip(&b.own_gap_trapped) {
             *x = (x.0 * (1.0 - w) + y.0 * w, x.1.mix(y.1, w));
@@ -183,6 +262,8 @@ impl Threading {
             uniform: a.uniform.mix(b.uniform, w),
             own_gap: a.own_gap.mix(b.own_gap, w),
             own_gap_trapped,
+            capture: a.capture.mix(b.capture, w),
+            capture_trapped,
         }
     }
 }
@@ -244,6 +325,27 @@ fn in_front(cfg: &Config, crowd: &[Vec2], held: &[Vec2], k: usize) -> Vec<Vec2> 
     chosen
 }
 
+/// An item uniform over the ground within camera range of `at` where the
+/// kernel places items (robot-centre square, item disc outside the nest).
+fn item_in_view(cfg: &Config, at: Vec2, rng: &mut ChaCha8Rng) -> Vec2 {
+    let c = Vec2::from(cfg.nest_center());
+    let (lo, hi) = (cfg.robot_radius, cfg.arena_side - cfg.robot_radius);
+    let clear = cfg.nest_radius + cfg.food_radius;
+    for _ in 0..10_000 {
+        let (r, a) = (
+            cfg.camera_range * rng.random::<f64>().sqrt(),
+            rng.random_range(0.0..TAU),
+        );
+        let p = at + Vec2::new(a.cos(), a.sin()) * r;
+        if p.x >= lo && p.x <= hi && p.y >= lo && p.y <= hi && (p - c).norm() > clear {
+            return p;
+        }
+    }
+    // A camera that barely reaches past the rim: the nearest such ground.
+    let out = (at - c) / (at - c).norm();
+    c + out * (clear + 1e-6)
+}
+
 /// The chain at `standing + 1` robots: each step one leaves at random,
 /// so `standing` stand when the arrivals come; it comes back by its gap
 /// (measured, the crowd unchanged, then again with held robots in front),
@@ -252,6 +354,10 @@ fn in_front(cfg: &Config, crowd: &[Vec2], held: &[Vec2], k: usize) -> Vec<Vec2> 
 fn at_crowd(cfg: &Config, standing: usize) -> AtCrowd {
     let mut rng = ChaCha8Rng::seed_from_u64(SEED ^ standing as u64);
     let mut trapped_rng = ChaCha8Rng::seed_from_u64(TRAPPED_SEED ^ standing as u64);
+    let mut capture_rng = ChaCha8Rng::seed_from_u64(CAPTURE_SEED ^ standing as u64);
+    // Extra seconds and avoidances of the captures, without and with
+    // held robots in front (and how many were present).
+    let mut captures: [(Vec<f64>, f64, usize); TRAPPED_LEVELS.len() + 1] = Default::default();
     let mut held: Vec<Vec2> = Vec::new();
     let mut with_trapped: [(usize, Tally); TRAPPED_LEVELS.len()] = Default::default();
     let depth = arrival_depth(cfg);
@@ -267,6 +373,42 @@ fn at_crowd(cfg: &Config, standing: usize) -> AtCrowd {
     for step in 0..burn_in + ARRIVALS {
         let measured = step >= burn_in;
         let left = crowd.swap_remove(rng.random_range(0..crowd.len()));
+        if measured {
+            // The one leaving sets off for an item in view, through the
+            // crowd and alone.
+            let item = item_in_view(cfg, left, &mut capture_rng);
+            let seed = capture_rng.random();
+            let most = TRAPPED_LEVELS[TRAPPED_LEVELS.len() - 1];
+            let with_leaver: Vec<Vec2> = crowd.iter().copied().chain([left]).collect();
+            let front = in_front(cfg, &with_leaver, &held, most);
+            if let Ok(RimCapture {
+                grab_s: Some(a),
+                avoidances: av,
+            }) = rim_capture(cfg, &[left], item, HORIZON, seed)
+            {
+                let mut below: Option<(usize, RimCapture)> = None;
+                for (level, k) in std::iter::once(0).chain(TRAPPED_LEVELS).enumerate() {
+                    let n = k.min(front.len());
+                    let run = match below {
+                        Some((m, run)) if m == n => Ok(run),
+                        _ => {
+                            let scene: Vec<Vec2> = std::iter::once(left)
+                                .chain(crowd.iter().copied())
+                                .chain(front[..n].iter().copied())
+                                .collect();
+                            rim_capture(cfg, &scene, item, HORIZON, seed)
+                        }
+                    };
+                    if let Ok(t) = run {
+                        let c = &mut captures[level];
+                        c.0.push(t.grab_s.unwrap_or(HORIZON) - a);
+                        c.1 += t.avoidances as f64 - av as f64;
+                        c.2 += n;
+                        below = Some((n, t));
+                    }
+                }
+            }
+        }
         if measured {
             let bearing = within_own_gap(cfg, &crowd, left, rng.random());
             let plain = arrive(&crowd, bearing, rng.random());
@@ -313,6 +455,15 @@ fn at_crowd(cfg: &Config, standing: usize) -> AtCrowd {
         own_gap: own_gap.outcome(),
         own_gap_trapped: with_trapped
             .map(|(present, tally)| (present as f64 / ARRIVALS as f64, tally.outcome())),
+        capture: CaptureDelay::from_runs(&captures[0].0, captures[0].1),
+        capture_trapped: std::array::from_fn(|j| {
+            let (extra, avoidances, present) = &captures[j + 1];
+            let runs = extra.len().max(1) as f64;
+            (
+                *present as f64 / runs,
+                CaptureDelay::from_runs(extra, *avoidances),
+            )
+        }),
     }
 }
 
@@ -349,5 +500,19 @@ mod tests {
         assert_eq!(none, own.own_gap);
         assert!(eight.held > none.held + 0.1, "{none:?} {eight:?}");
         assert_eq!(own.own_gap_with(1e9), own.own_gap_trapped[3].1);
+        // A capture leaving an empty rim costs nothing; leaving a crowd
+        // with held robots in front of it, more than the crowd alone.
+        assert_eq!(t.at(0.0).capture, CaptureDelay::default());
+        let crowd = t.at(10.0);
+        let held: Vec<f64> = crowd.capture_trapped.iter().map(|l| l.0).collect();
+        assert!(
+            held.windows(2).all(|w| w[0] <= w[1]) && held[3] > 3.0,
+            "{held:?}"
+        );
+        let (none, eight) = (crowd.capture_with(0.0), crowd.capture_with(held[3]));
+        assert_eq!(none, crowd.capture);
+        assert!(eight.extra_s > none.extra_s + 1.0, "{none:?} {eight:?}");
+        let q = eight.extra_quantiles;
+        assert!(q.windows(2).all(|w| w[0] <= w[1]), "{q:?}");
     }
 }

@@ -308,12 +308,19 @@ impl TripLegs {
         for o in &mut in_view.outcomes {
             o.delivery += slide;
         }
-        // Leaving the rim for the item, a foot-bot meets its neighbour as
-        // an outward departure does (`rim_exit`), side-steps and heads for
-        // the item again: a geometric number of side-steps before it gets
-        // out (docs/model.md 13.2, "Item competition").
-        let again = TickPmf::fixed(0).delayed(cycle, dt);
-        let held = TickPmf::fixed(0).retried(&again, enc.in_view_start_blocked(fb.standing));
+        // Leaving the rim for the item, a robot meets its neighbours and
+        // the held robots in front of them: the foot-bot's delay is its
+        // capture scenes' (`threading`, docs/model.md 13.2, "Captures
+        // through the crowd"); the contact robot meets its neighbour as an
+        // outward departure does (`rim_exit`), side-steps and heads for
+        // the item again, a geometric number of times.
+        let held = match enc.in_view_capture(fb.standing, fb.trapped) {
+            Some(d) => TickPmf::from_durations(d.extra_quantiles.iter().map(|q| q.max(0.0)), dt),
+            None => {
+                let again = TickPmf::fixed(0).delayed(cycle, dt);
+                TickPmf::fixed(0).retried(&again, enc.in_view_start_blocked(fb.standing))
+            }
+        };
         in_view.outcomes = delay_captures(&in_view.outcomes, &held, dt);
         let search = SearchHazard::with_layout(cfg, laws, &layout);
         let exit_rim = rim_exit(
