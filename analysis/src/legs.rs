@@ -594,11 +594,10 @@ impl LegSink {
 
     /// An avoidance at `t` on segment `s` (which holds t).
     fn avoidance(&mut self, s: &kernel::trace::Segment, t: f64) {
-        let robot = s.robot;
+        let (robot, state) = (s.robot, s.state);
         let p = [s.p0[0] + s.v[0] * (t - s.t0), s.p0[1] + s.v[1] * (t - s.t0)];
         let z = self.zone_of(p);
-        self.tally.avoid[s.state.index()][z] += 1;
-        let state = s.state;
+        self.tally.avoid[state.index()][z] += 1;
         let trip = &mut self.trips[robot];
         if trip.on && state == State::Delivery && trip.entry.is_some() {
             trip.band_avoid += 1;

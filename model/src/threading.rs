@@ -175,6 +175,20 @@ impl AtCrowd {
     }
 }
 
+/// Two crowd sizes' held-robot levels (mean number present, outcome),
+/// mixed with weight `w` on `b`.
+fn mix_levels<T: Copy, const L: usize>(
+    mut a: [(f64, T); L],
+    b: &[(f64, T); L],
+    w: f64,
+    mix: fn(T, T, f64) -> T,
+) -> [(f64, T); L] {
+    for (x, y) in a.iter_mut().zip(b) {
+        *x = (x.0 * (1.0 - w) + y.0 * w, mix(x.1, y.1, w));
+    }
+    a
+}
+
 /// A scene's outcome with `trapped` held robots in front of the crowd,
 /// from `none` (without them) and the `levels` run (mean number present,
 /// outcome): linear in the number present between the levels, the last
@@ -250,14 +264,9 @@ impl Threading {
         let i = (u.floor() as usize).min(last.saturating_sub(1));
         let (a, b) = (self.by_crowd[i], self.by_crowd[(i + 1).min(last)]);
         let w = u - i as f64;
-        let mut capture_trapped = a.capture_trapped;
-        for (x, y) in capture_trapped.iter_mut().zip(&b.capture_trapped) {
-            *x = (x.0 * (1.0 - w) + y.0 * w, x.1.mix(y.1, w));
-        }
-        let mut own_gap_trapped = a.own_gap_trapped;
-        for (x, y) in own_gap_trapped.iter_mut().zip(&b.own_gap_trapped) {
-            *x = (x.0 * (1.0 - w) + y.0 * w, x.1.mix(y.1, w));
-        }
+        let capture_trapped =
+            mix_levels(a.capture_trapped, &b.capture_trapped, w, CaptureDelay::mix);
+        let own_gap_trapped = mix_levels(a.own_gap_trapped, &b.own_gap_trapped, w, Outcome::mix);
         AtCrowd {
             uniform: a.uniform.mix(b.uniform, w),
             own_gap: a.own_gap.mix(b.own_gap, w),
@@ -346,6 +355,60 @@ fn item_in_view(cfg: &Config, at: Vec2, rng: &mut ChaCha8Rng) -> Vec2 {
     c + out * (clear + 1e-6)
 }
 
+/// The crowd and one more robot.
+fn with(crowd: &[Vec2], one: Vec2) -> Vec<Vec2> {
+    crowd.iter().copied().chain([one]).collect()
+}
+
+/// Extra seconds and avoidances of captures through the crowd over the
+/// same capture alone, and the held robots present, by level (none, then
+/// [`TRAPPED_LEVELS`]).
+type CaptureRuns = [(Vec<f64>, f64, usize); TRAPPED_LEVELS.len() + 1];
+
+/// The robot leaving from `left` sets off for an item in view, alone,
+/// through the `crowd`, and through it with the first 1, 2, 4, 8 of the
+/// held robots in `front` (a level with no more of them than the one
+/// below takes that one's run).
+fn measure_capture(
+    cfg: &Config,
+    crowd: &[Vec2],
+    left: Vec2,
+    front: &[Vec2],
+    rng: &mut ChaCha8Rng,
+    captures: &mut CaptureRuns,
+) {
+    let item = item_in_view(cfg, left, rng);
+    let seed = rng.random();
+    let Ok(RimCapture {
+        grab_s: Some(alone),
+        avoidances: alone_avoidances,
+    }) = rim_capture(cfg, &[left], item, HORIZON, seed)
+    else {
+        return;
+    };
+    let mut below: Option<(usize, RimCapture)> = None;
+    for (level, k) in std::iter::once(0).chain(TRAPPED_LEVELS).enumerate() {
+        let n = k.min(front.len());
+        let run = match below {
+            Some((m, run)) if m == n => Ok(run),
+            _ => {
+                let scene: Vec<Vec2> = std::iter::once(left)
+                    .chain(crowd.iter().copied())
+                    .chain(front[..n].iter().copied())
+                    .collect();
+                rim_capture(cfg, &scene, item, HORIZON, seed)
+            }
+        };
+        if let Ok(t) = run {
+            let c = &mut captures[level];
+            c.0.push(t.grab_s.unwrap_or(HORIZON) - alone);
+            c.1 += t.avoidances as f64 - alone_avoidances as f64;
+            c.2 += n;
+            below = Some((n, t));
+        }
+    }
+}
+
 /// The chain at `standing + 1` robots: each step one leaves at random,
 /// so `standing` stand when the arrivals come; it comes back by its gap
 /// (measured, the crowd unchanged, then again with held robots in front),
@@ -357,7 +420,7 @@ fn at_crowd(cfg: &Config, standing: usize) -> AtCrowd {
     let mut capture_rng = ChaCha8Rng::seed_from_u64(CAPTURE_SEED ^ standing as u64);
     // Extra seconds and avoidances of the captures, without and with
     // held robots in front (and how many were present).
-    let mut captures: [(Vec<f64>, f64, usize); TRAPPED_LEVELS.len() + 1] = Default::default();
+    let mut captures: CaptureRuns = Default::default();
     let mut held: Vec<Vec2> = Vec::new();
     let mut with_trapped: [(usize, Tally); TRAPPED_LEVELS.len()] = Default::default();
     let depth = arrival_depth(cfg);
@@ -374,40 +437,13 @@ fn at_crowd(cfg: &Config, standing: usize) -> AtCrowd {
         let measured = step >= burn_in;
         let left = crowd.swap_remove(rng.random_range(0..crowd.len()));
         if measured {
-            // The one leaving sets off for an item in view, through the
-            // crowd and alone.
-            let item = item_in_view(cfg, left, &mut capture_rng);
-            let seed = capture_rng.random();
-            let most = TRAPPED_LEVELS[TRAPPED_LEVELS.len() - 1];
-            let with_leaver: Vec<Vec2> = crowd.iter().copied().chain([left]).collect();
-            let front = in_front(cfg, &with_leaver, &held, most);
-            if let Ok(RimCapture {
-                grab_s: Some(a),
-                avoidances: av,
-            }) = rim_capture(cfg, &[left], item, HORIZON, seed)
-            {
-                let mut below: Option<(usize, RimCapture)> = None;
-                for (level, k) in std::iter::once(0).chain(TRAPPED_LEVELS).enumerate() {
-                    let n = k.min(front.len());
-                    let run = match below {
-                        Some((m, run)) if m == n => Ok(run),
-                        _ => {
-                            let scene: Vec<Vec2> = std::iter::once(left)
-                                .chain(crowd.iter().copied())
-                                .chain(front[..n].iter().copied())
-                                .collect();
-                            rim_capture(cfg, &scene, item, HORIZON, seed)
-                        }
-                    };
-                    if let Ok(t) = run {
-                        let c = &mut captures[level];
-                        c.0.push(t.grab_s.unwrap_or(HORIZON) - a);
-                        c.1 += t.avoidances as f64 - av as f64;
-                        c.2 += n;
-                        below = Some((n, t));
-                    }
-                }
-            }
+            let front = in_front(
+                cfg,
+                &with(&crowd, left),
+                &held,
+                TRAPPED_LEVELS[TRAPPED_LEVELS.len() - 1],
+            );
+            measure_capture(cfg, &crowd, left, &front, &mut capture_rng, &mut captures);
         }
         if measured {
             let bearing = within_own_gap(cfg, &crowd, left, rng.random());
