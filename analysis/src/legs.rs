@@ -678,7 +678,10 @@ pub fn command(args: &LegsArgs) -> Result<(), CliError> {
     }
     let solution = model::solve(&cfg, policy, model::Options::default());
     let laws = model::geometry::TravelLaws::new(&cfg);
-    let items = model::harvest::Layout::new(&cfg, &laws, solution.feedback.traffic);
+    // The trip's own layout: its exit from the rim is the crowd's.
+    let trip = model::trip::TripLegs::new(&cfg, &laws, &solution.encounters, solution.feedback);
+    let items =
+        model::harvest::Layout::with_exit(&cfg, &laws, solution.feedback.traffic, &trip.exit_rim);
     print!("{}", report(&cfg, args, &total, &solution.rates));
     print!("{}", held_report(&cfg, args, &total, &solution));
     print!("{}", avoidance_report(&cfg, &total, &solution));

@@ -224,8 +224,9 @@ struct PlanDraws<'a> {
 /// the race's chance (`TripLegs::contest_at`), and the robot searches on
 /// from there with a fresh draw, its clock since the start running; a
 /// grabbed item is delivered (home by the gap it left through if `w` falls
-/// below the chance that the sighting was on the outward leg). At T2, or
-/// at a loss after it, home empty-handed.
+/// below the chance that the sighting was on the outward leg). At T2 home
+/// empty-handed, a capture still going then given up (`controller`,
+/// `capture_gives_up`).
 fn search_plan(
     legs: &TripLegs,
     start: usize,
@@ -236,7 +237,7 @@ fn search_plan(
 ) -> Vec<(usize, Step)> {
     let mut plan = Vec::with_capacity(3);
     let mut level = u;
-    let mut home_from = legs.timeout.max(start);
+    let home_from = legs.timeout.max(start);
     loop {
         let out = unseen.partition_point(|s| *s >= level);
         let sighting = start + out;
@@ -248,7 +249,6 @@ fn search_plan(
             plan.push((sighting, Step::To(State::Capture)));
             let back = sighting + after;
             if back > legs.timeout {
-                home_from = back;
                 break;
             }
             plan.push((back, Step::To(State::Search)));
@@ -262,10 +262,13 @@ fn search_plan(
             Step::AtRim
         };
         let delivered = sighting + legs.capture;
-        let home = delivered + delivery.sample(rng.trips);
         if legs.capture > 0 {
             plan.push((sighting, Step::To(State::Capture)));
         }
+        if delivered > legs.timeout {
+            break;
+        }
+        let home = delivered + delivery.sample(rng.trips);
         plan.push((delivered, Step::To(State::Delivery)));
         plan.push((home, at_rim));
         return plan;
@@ -590,8 +593,9 @@ mod tests {
         // The finite version's trip plans and the equations' trip kernels
         // are two readings of one law: over 40,000 sampled trips from the
         // rim (a world dense enough that captures are lost), the share
-        // delivered and the losses per trip agree with `TripKernels`
-        // within four standard errors.
+        // delivered and the losses per trip (captures that go back to
+        // Search; one given up at T2 is not a loss) agree with
+        // `TripKernels` within four standard errors.
         let cfg = Config {
             n_robots: 25,
             arena_side: 3.0,
@@ -611,7 +615,7 @@ mod tests {
                 .windows(2)
                 .filter(|w| {
                     matches!(w[0].1, Step::To(State::Capture))
-                        && !matches!(w[1].1, Step::To(State::Delivery))
+                        && matches!(w[1].1, Step::To(State::Search))
                 })
                 .count();
             losses += lost;

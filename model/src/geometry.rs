@@ -161,6 +161,47 @@ fn headings() -> impl Iterator<Item = [f64; 2]> {
     })
 }
 
+/// The turning rate of the robot's in-place turns (rad/s), infinite for
+/// the contact robot, which turns at once.
+fn turn_rate(cfg: &Config) -> f64 {
+    match cfg.sensing {
+        kernel::config::SensingModel::Ir => cfg.turn_rate(),
+        _ => f64::INFINITY,
+    }
+}
+
+/// The first turn of a departure from the rim (`TravelLaws::turn_out`,
+/// `turn_in`). The foot-bot arrives heading for the light at the centre
+/// and stands so; it leaves on a uniform heading (`controller::depart`),
+/// turning in place the shorter way, |angle to the centre| / omega:
+/// nothing for a heading straight in, pi / omega straight out. The
+/// headings that leave at once are the outward ones, so their turns are
+/// the long ones.
+fn departure_turns(cfg: &Config, spot: f64, seeing: f64) -> (TickPmf, TickPmf) {
+    let dt = cfg.control_period;
+    let omega = turn_rate(cfg);
+    let (mut out, mut inward) = (Vec::new(), Vec::new());
+    for u in headings() {
+        // At (spot, 0) facing (-1, 0).
+        let turn = (-u[0]).clamp(-1.0, 1.0).acos() / omega;
+        // Split as `exit_rim` is: out at once when the path rounds to
+        // no tick.
+        if (Nest::path_inside([spot, 0.0], u, seeing) / cfg.robot_speed / dt).round() > 0.0 {
+            inward.push(turn);
+        } else {
+            out.push(turn);
+        }
+    }
+    let law = |turns: Vec<f64>| {
+        if turns.is_empty() {
+            TickPmf::fixed(0)
+        } else {
+            TickPmf::from_durations(turns.into_iter(), dt)
+        }
+    };
+    (law(out), law(inward))
+}
+
 /// The travel laws of one configuration.
 #[derive(Clone, Debug)]
 pub struct TravelLaws {
@@ -170,7 +211,15 @@ pub struct TravelLaws {
     /// A crossing of the nest from the rim on a uniform inward heading:
     /// what a robot sent back from the rim drives again.
     pub crossing: TickPmf,
-    /// Leaving the nest, from the start lattice (the first trip of each robot).
+    /// The in-place turn a departure from the rim makes first, from facing
+    /// the centre (as it arrived) to its uniform heading, for the headings
+    /// that leave at once (`exit_rim`'s tick 0) and for those that cross
+    /// the nest; zero ticks for the contact robot (`departure_turns`).
+    pub turn_out: TickPmf,
+    pub turn_in: TickPmf,
+    /// Leaving the nest, from the start lattice (the first trip of each
+    /// robot), its first turn included (from a uniform heading to another:
+    /// a turn uniform over [0, pi], independent of the path).
     pub exit_start: TickPmf,
     /// From an item (uniform over where items are placed) to the nest rim.
     pub delivery: TickPmf,
@@ -252,7 +301,16 @@ impl TravelLaws {
         let homing_paths = square_grid(lo, hi, c).map(|p| nest.distance_to_rim(p));
 
         let mean = |xs: &[f64]| xs.iter().sum::<f64>() / xs.len() as f64;
+        let (turn_out, turn_in) = departure_turns(cfg, spot, seeing);
+        let omega = turn_rate(cfg);
+        let start_turn = TickPmf::from_durations(
+            (0..HEADINGS)
+                .map(|k| (k as f64 + 0.5) / HEADINGS as f64 * std::f64::consts::PI / omega),
+            dt,
+        );
         TravelLaws {
+            turn_out,
+            turn_in,
             exit_rim: TickPmf::from_durations(rim_paths.iter().map(|d| d / v), dt),
             // A camera that sees past the far rim (r_c >= R + r_f) leaves no
             // blind disc to cross.
@@ -261,7 +319,8 @@ impl TravelLaws {
             } else {
                 TickPmf::fixed(0)
             },
-            exit_start: TickPmf::from_durations(start_paths.iter().map(|d| d / v), dt),
+            exit_start: TickPmf::from_durations(start_paths.iter().map(|d| d / v), dt)
+                .plus(&start_turn),
             delivery: TickPmf::from_durations(item_paths.map(|d| d / v), dt),
             homing: TickPmf::from_durations(homing_paths.map(|d| d / v), dt),
             exit_path_rim: mean(&rim_paths),
@@ -292,6 +351,33 @@ mod tests {
             let total: f64 = pmf.p.iter().sum();
             assert!((total - 1.0).abs() < 1e-12, "{total}");
         }
+    }
+
+    #[test]
+    fn a_departure_turns_from_the_centre_to_its_heading() {
+        // The foot-bot faces the centre: the outward headings (the half
+        // plane away from it) need turns of pi/2..pi, mean 3 pi / 4; the
+        // inward ones 0..pi/2, mean pi / 4; at the turning rate. The
+        // contact robot turns at once. A first trip turns uniformly over
+        // [0, pi] on top of its path.
+        let cfg = paper();
+        let laws = TravelLaws::new(&cfg);
+        let (dt, omega) = (cfg.control_period, cfg.turn_rate());
+        let pi = std::f64::consts::PI;
+        let out = laws.turn_out.mean() * dt;
+        let inward = laws.turn_in.mean() * dt;
+        assert!((out - 0.75 * pi / omega).abs() < dt, "{out}");
+        assert!((inward - 0.25 * pi / omega).abs() < dt, "{inward}");
+        let first = laws.exit_start.mean() * dt - laws.exit_path_start / cfg.robot_speed;
+        assert!((first - 0.5 * pi / omega).abs() < dt, "{first}");
+        let contact = Config {
+            sensing: kernel::config::SensingModel::Contact,
+            wheel_axis: 0.0,
+            ..paper()
+        };
+        let laws = TravelLaws::new(&contact);
+        assert_eq!(laws.turn_out, TickPmf::fixed(0));
+        assert_eq!(laws.turn_in, TickPmf::fixed(0));
     }
 
     #[test]

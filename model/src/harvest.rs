@@ -21,7 +21,7 @@
 //! that starts from uniform items (`lag`).
 
 use crate::competition::Contest;
-use crate::geometry::{arrival_depth, TravelLaws};
+use crate::geometry::{arrival_depth, TickPmf, TravelLaws};
 use kernel::Config;
 
 /// Grid points per side of the quadrature over the item region.
@@ -50,6 +50,31 @@ pub struct Traffic {
     pub roaming: f64,
 }
 
+/// Midpoints of a quarter of the camera's front half-circle: a moving
+/// searcher sights an item when it enters its camera disc, through the
+/// front half-circle, at angle phi from the heading with flux
+/// `v cos phi` per unit of arc; so its sighting rate is
+/// `v r_c int_{-pi/2}^{pi/2} rho(front point) cos phi dphi`
+/// (`2 r_c v rho` where rho is uniform, the swept band). Read at the front
+/// points, not at the searcher, a density that grows away from the nest
+/// is met about `pi r_c / 4` sooner.
+const FRONT: usize = 4;
+
+/// The front half-circle's quadrature for one side: (cos phi, sin phi,
+/// weight), the weights proportional to cos phi and summing to 1.
+fn front_arc() -> [(f64, f64, f64); FRONT] {
+    let mut arc = [(0.0, 0.0, 0.0); FRONT];
+    for (k, a) in arc.iter_mut().enumerate() {
+        let phi = (k as f64 + 0.5) / FRONT as f64 * std::f64::consts::FRAC_PI_2;
+        *a = (phi.cos(), phi.sin(), phi.cos());
+    }
+    let total: f64 = arc.iter().map(|a| a.2).sum();
+    for a in &mut arc {
+        a.2 /= total;
+    }
+    arc
+}
+
 /// Radial step (m) of the outward legs' survival table.
 const SURVIVAL_STEP: f64 = 0.01;
 /// Fixed-point iterations of the layout with its legs' survival, and the
@@ -64,6 +89,13 @@ pub struct Layout {
     /// The share of outward legs still going, unsighted, at distance
     /// `k SURVIVAL_STEP` (from the seeing radius on; 1 inside it).
     survival: Vec<f64>,
+    /// The share of outward legs whose sightings at distance
+    /// `k SURVIVAL_STEP` come early enough in their T2 to take the item
+    /// (`reach_by_t2`).
+    reach: Vec<f64>,
+    /// The share of departures with no item in view, the only ones that
+    /// go out on a leg (`unsighted_departures`).
+    on_a_leg: f64,
     /// The mission's length (s): items start uniform, and where they are
     /// taken slowly they have not reached their steady density by its end.
     mission: f64,
@@ -74,6 +106,10 @@ pub struct Layout {
     departures: f64,
     spot: f64,
     camera: f64,
+    /// Where the outward legs begin (`TravelLaws::seeing_radius`), and
+    /// half the side of the robot-centre square.
+    seeing: f64,
+    half: f64,
     keep_out: f64,
     uniform: f64,
     /// The take rate averaged over the items (weighted by the density):
@@ -82,7 +118,16 @@ pub struct Layout {
 }
 
 impl Layout {
+    /// The layout under `traffic`, with trips that leave an empty nest
+    /// (`laws.exit_rim`).
     pub fn new(cfg: &Config, laws: &TravelLaws, traffic: Traffic) -> Self {
+        Self::with_exit(cfg, laws, traffic, &laws.exit_rim)
+    }
+
+    /// The layout under `traffic`, with trips that take `exit` (ticks) to
+    /// leave the nest: T2 runs from the trip's start, so the later a leg
+    /// is out, the nearer the nest its search ends.
+    pub fn with_exit(cfg: &Config, laws: &TravelLaws, traffic: Traffic, exit: &TickPmf) -> Self {
         let width = 2.0 * cfg.camera_range;
         let keep_out = cfg.nest_radius + cfg.food_radius;
         let (lo, hi) = (cfg.robot_radius, cfg.arena_side - cfg.robot_radius);
@@ -113,15 +158,20 @@ impl Layout {
             .filter(|r| r.1 > 0.0)
             .map(|(sum, area)| (sum / area, area))
             .collect();
+        let steps = (far / SURVIVAL_STEP).ceil() as usize + 2;
         let mut layout = Layout {
             scale: 0.0,
             radial,
-            survival: vec![1.0; (far / SURVIVAL_STEP).ceil() as usize + 2],
+            survival: vec![1.0; steps],
+            reach: reach_by_t2(cfg, laws, exit, steps),
+            on_a_leg: 1.0,
             mission: cfg.duration(),
             background,
             departures: traffic.departures.max(0.0),
             spot: cfg.nest_radius - arrival_depth(cfg),
             camera: cfg.camera_range,
+            seeing: laws.seeing_radius,
+            half: 0.5 * cfg.arena_side - cfg.robot_radius,
             keep_out,
             uniform: cfg.n_food as f64 / area,
             mean_take: 0.0,
@@ -130,16 +180,18 @@ impl Layout {
             // The legs' survival depends on the layout and the layout on
             // it: iterated to its fixed point, damped (docs/model.md §13,
             // "Searching").
-            let sweep = 2.0 * cfg.camera_range;
             for _ in 0..LAYOUT_ITERATIONS {
                 layout.normalise(&rings, cfg.n_food as f64);
-                let next = layout.leg_survival(laws.seeing_radius, sweep);
+                let next = layout.leg_survival(laws.seeing_radius);
                 let mut change = 0.0f64;
                 for (s, n) in layout.survival.iter_mut().zip(&next) {
                     let mixed = 0.5 * (*s + n);
                     change = change.max((mixed - *s).abs());
                     *s = mixed;
                 }
+                let on_a_leg = 0.5 * (layout.on_a_leg + layout.unsighted_departures(&rings));
+                change = change.max((on_a_leg - layout.on_a_leg).abs());
+                layout.on_a_leg = on_a_leg;
                 if change < LAYOUT_TOLERANCE {
                     break;
                 }
@@ -168,30 +220,45 @@ impl Layout {
         let (mut start, mut steady) = (0.0, 0.0);
         for &(d, area) in rings {
             let h = self.take_rate(d);
-            let g = lag(h * self.mission);
-            start += area * self.uniform * g;
-            steady += area * (1.0 - g) / h;
+            start += area * self.uniform * lag(h * self.mission);
+            steady += area * settled(h, self.mission);
         }
         self.scale = ((n_food - start) / steady).max(0.0);
     }
 
     /// The share of outward legs that reach each step of the table
-    /// unsighted: a leg from the seeing radius sights at rate
-    /// `sweep x density` per metre (the hazard `SearchHazard` integrates
-    /// along it), so it is still going at d with chance
-    /// exp(-sweep int_seeing^d density).
-    fn leg_survival(&self, seeing: f64, sweep: f64) -> Vec<f64> {
+    /// unsighted: a leg from the seeing radius sights at `leg_rate` per
+    /// metre (the hazard `SearchHazard` integrates along it), so it is
+    /// still going at d with chance exp(-int_seeing^d leg_rate).
+    fn leg_survival(&self, seeing: f64) -> Vec<f64> {
         let mut integral = 0.0;
         (0..self.survival.len())
             .map(|k| {
                 let d = k as f64 * SURVIVAL_STEP;
                 if d > seeing {
                     let mid = (d - 0.5 * SURVIVAL_STEP).max(seeing);
-                    integral += self.density(mid) * (d - (d - SURVIVAL_STEP).max(seeing));
+                    integral += self.leg_rate(mid) * (d - (d - SURVIVAL_STEP).max(seeing));
                 }
-                (-sweep * integral).exp()
+                (-integral).exp()
             })
             .collect()
+    }
+
+    /// Sightings per metre of a searcher at distance `x` from the centre
+    /// heading straight out (`FRONT`): `2 r_c` times the density on its
+    /// camera's front half-circle, weighted by `cos phi`.
+    /// Averaged over headings, a front point at distance D lies inside
+    /// the item square for the share of headings `inside_share(D)`.
+    pub fn leg_rate(&self, x: f64) -> f64 {
+        let rc = self.camera;
+        2.0 * rc
+            * front_arc()
+                .iter()
+                .map(|&(c, s, w)| {
+                    let d = (x + rc * c).hypot(rc * s);
+                    w * self.density(d) * inside_share(d, self.half)
+                })
+                .sum::<f64>()
     }
 
     /// The legs' survival at distance `d` (linear between steps).
@@ -199,18 +266,62 @@ impl Layout {
         interpolate(&self.survival, SURVIVAL_STEP, d)
     }
 
-    /// Rate at which an item at distance `d` is taken (1/s): by the outward
-    /// legs, the roaming searchers, and the departures that see it from
-    /// where they stood. Departures leave from spots uniform on a circle of
-    /// radius R_s; an item at distance d is within camera range r_c of the
-    /// share psi / pi of them, cos psi = (d^2 + R_s^2 - r_c^2) / (2 d R_s),
-    /// and in a harvested band an item in view is nearly always the only
-    /// one, so each of those departures takes it.
-    pub fn take_rate(&self, d: f64) -> f64 {
+    /// The share of departures whose outward leg reaches distance `x`
+    /// still searching: nothing in view at the start, no sighting on the
+    /// way, T2 not over.
+    pub fn searching_at(&self, x: f64) -> f64 {
+        self.on_a_leg * self.survival_at(x) * interpolate(&self.reach, SURVIVAL_STEP, x)
+    }
+
+    /// The share of departures with no item in view from their spot: a
+    /// departure that sees one captures it and sweeps no leg. An item at
+    /// distance d is in view of the share psi / pi of the spots
+    /// (`seen_from`), so one spot sees mu = sum over rings of items x psi /
+    /// pi, and items are a Poisson field: none in view with chance e^-mu
+    /// (`InView` takes the same field on its own quadrature).
+    fn unsighted_departures(&self, rings: &[(f64, f64)]) -> f64 {
+        let mu: f64 = rings
+            .iter()
+            .map(|&(d, area)| area * self.density(d) * self.seen_from(d))
+            .sum();
+        (-mu).exp()
+    }
+
+    /// The share of the departures' spots that have an item at distance
+    /// `d` in camera range. Spots are uniform on a circle of radius R_s;
+    /// an item at distance d is within r_c of the share psi / pi of them,
+    /// cos psi = (d^2 + R_s^2 - r_c^2) / (2 d R_s).
+    fn seen_from(&self, d: f64) -> f64 {
         let cos = (d * d + self.spot * self.spot - self.camera * self.camera)
             / (2.0 * d * self.spot).max(1e-12);
-        let seen_from = cos.clamp(-1.0, 1.0).acos() / std::f64::consts::PI;
-        self.radial * self.survival_at(d) / d + self.background + self.departures * seen_from
+        cos.clamp(-1.0, 1.0).acos() / std::f64::consts::PI
+    }
+
+    /// Rate at which an item at distance `d` is taken (1/s): by the outward
+    /// legs still searching there (those of departures with nothing in
+    /// view, unsighted so far, before their T2), the roaming searchers,
+    /// and the departures that see it from where they stood (`seen_from`;
+    /// in a harvested band an item in view is nearly always the only one,
+    /// so each of those departures takes it).
+    ///
+    /// A leg sights the item when it enters the camera's front
+    /// half-circle (`FRONT`): at lateral offset `b = r_c sin phi` from the
+    /// leg, legs lie `D / (2 pi d)` per metre of offset, and the one at
+    /// offset b is at `x = sqrt(d^2 - b^2) - r_c cos phi` then; so the legs
+    /// take it at `D / (2 pi d) 2 r_c` times the front arc's mean of the
+    /// legs still searching at x (no nearer than the seeing radius, where
+    /// legs begin).
+    pub fn take_rate(&self, d: f64) -> f64 {
+        let rc = self.camera;
+        let searching: f64 = front_arc()
+            .iter()
+            .map(|&(c, s, w)| {
+                let b = rc * s;
+                let x = ((d * d - b * b).max(0.0).sqrt() - rc * c).max(self.seeing);
+                w * self.searching_at(x)
+            })
+            .sum();
+        self.radial * searching / d + self.background + self.departures * self.seen_from(d)
     }
 
     pub fn density(&self, d: f64) -> f64 {
@@ -224,9 +335,77 @@ impl Layout {
             // so over a mission of length T its mean is
             // scale / h + (uniform - scale / h) g(h T).
             let h = self.take_rate(d);
-            let g = lag(h * self.mission);
-            self.uniform * g + self.scale * (1.0 - g) / h
+            self.uniform * lag(h * self.mission) + self.scale * settled(h, self.mission)
         }
+    }
+}
+
+/// How long a searcher's capture of a sighted item takes (s): from the
+/// camera's range to touching it, at the robot's speed.
+pub fn capture_s(cfg: &Config) -> f64 {
+    let touch = cfg.robot_radius + cfg.food_radius;
+    (cfg.camera_range - touch).max(0.0) / cfg.robot_speed
+}
+
+/// The share of outward legs whose sightings at distance
+/// `k SURVIVAL_STEP` from the nest centre, k < `steps`, take their item:
+/// T2 counts from the trip's start, and a capture still going at T2 is
+/// given up (`controller`, `capture_gives_up`), so the sighting must come
+/// a capture's time (`capture_s`) before it. A leg that left the nest
+/// after `a` ticks (law `exit`) at the seeing radius reaches d after a
+/// further (d - seeing) / v, so it takes what it sights there with chance
+/// P(exit <= T2 - capture - (d - seeing) / v) (the CDF read linearly
+/// between ticks).
+fn reach_by_t2(cfg: &Config, laws: &TravelLaws, exit: &TickPmf, steps: usize) -> Vec<f64> {
+    let per_tick = cfg.robot_speed * cfg.control_period;
+    let k2 = cfg.t2_steps as f64 - capture_s(cfg) / cfg.control_period;
+    let mut cdf = Vec::with_capacity(exit.p.len());
+    let mut sum = 0.0;
+    for p in &exit.p {
+        sum += p;
+        cdf.push(sum);
+    }
+    let cdf_at = |x: f64| -> f64 {
+        if x < 0.0 || cdf.is_empty() {
+            return 0.0;
+        }
+        let k = x.floor() as usize;
+        match (cdf.get(k), cdf.get(k + 1)) {
+            (Some(a), Some(b)) => a + (b - a) * (x - k as f64),
+            _ => sum,
+        }
+    };
+    (0..steps)
+        .map(|k| {
+            let out = (k as f64 * SURVIVAL_STEP - laws.seeing_radius).max(0.0) / per_tick;
+            cdf_at(k2 - out)
+        })
+        .collect()
+}
+
+/// The share of headings from the centre along which the point at
+/// distance `d` lies inside the square of half side `half`: all up to
+/// `half`, none past the corner, else those within `pi / 4 - acos(half /
+/// d)` of a diagonal.
+fn inside_share(d: f64, half: f64) -> f64 {
+    if d <= half {
+        1.0
+    } else if d >= half * std::f64::consts::SQRT_2 {
+        0.0
+    } else {
+        1.0 - (half / d).acos() / std::f64::consts::FRAC_PI_4
+    }
+}
+
+/// (1 - g(hT)) / h: the steady density's weight in the mission's mean;
+/// T / 2 as h goes to 0 (ground no leg reaches before T2 and no roaming
+/// searcher sweeps is never taken).
+fn settled(h: f64, mission: f64) -> f64 {
+    let x = h * mission;
+    if x < 1e-6 {
+        0.5 * mission * (1.0 - x / 3.0)
+    } else {
+        (1.0 - lag(x)) / h
     }
 }
 
@@ -259,6 +438,8 @@ struct SecondLeg {
     /// overlap), and twice the camera range: the first leg's band.
     overlap_sin: f64,
     band: f64,
+    /// Half the side of the robot-centre square, where items lie.
+    half: f64,
 }
 
 impl SecondLeg {
@@ -297,6 +478,7 @@ impl SecondLeg {
                     length,
                     overlap_sin,
                     band: 2.0 * cfg.camera_range,
+                    half,
                 }
             })
             .collect()
@@ -315,8 +497,30 @@ impl SecondLeg {
             self.start[1] + along * self.dir[1],
         ];
         let fresh = (along * self.overlap_sin / self.band).min(1.0);
-        Some(sweep * table.at(p[0].hypot(p[1])) * fresh)
+        Some(sweep * ahead(p, self.dir, 0.5 * self.band, self.half, table) * fresh)
     }
+}
+
+/// The mean density on the front half-circle (`FRONT`, weights by
+/// `cos phi`, both sides) of a camera of range `rc` at `p` heading `u`
+/// (unit), from the nest centre; no items beyond the walls of the
+/// robot-centre square of half side `half`.
+fn ahead(p: [f64; 2], u: [f64; 2], rc: f64, half: f64, table: &DensityTable) -> f64 {
+    let at = |x: f64, y: f64| {
+        if x.abs() <= half && y.abs() <= half {
+            table.at(x.hypot(y))
+        } else {
+            0.0
+        }
+    };
+    front_arc()
+        .iter()
+        .map(|&(c, s, w)| {
+            let (fx, fy) = (p[0] + rc * c * u[0], p[1] + rc * c * u[1]);
+            let (sx, sy) = (-rc * s * u[1], rc * s * u[0]);
+            0.5 * w * (at(fx + sx, fy + sy) + at(fx - sx, fy - sy))
+        })
+        .sum()
 }
 
 /// The layout's density tabulated by distance (linear between steps):
@@ -511,6 +715,7 @@ impl SearchHazard {
             .min(cfg.t2_steps as usize + 1)
             .max((longest / v / dt).ceil() as usize + 1);
         let table = DensityTable::new(layout, longest.max(1.0) * 2.0 + 1.0);
+        let half = 0.5 * cfg.arena_side - cfg.robot_radius;
         // Survival per (heading, second leg), then of the mixture.
         let fan = SECOND_LEGS as f64;
         let mut hazard_sum = vec![vec![0.0f64; SECOND_LEGS]; quadrant];
@@ -522,11 +727,16 @@ impl SearchHazard {
         let mut second = (0.0, 0.0);
         for tau in 1..=ticks {
             let r = laws.seeing_radius + v * (tau as f64 - 0.5) * dt;
-            let on_first = sweep * layout.density(r);
             let out = v * tau as f64 * dt;
             let mut leg_sightings = 0.0;
             let mut still_out = 0.0;
             for (k, l) in legs.iter().enumerate() {
+                let u = [headings[k].cos(), headings[k].sin()];
+                let on_first = if out <= *l {
+                    sweep * ahead([r * u[0], r * u[1]], u, cfg.camera_range, half, &table)
+                } else {
+                    0.0
+                };
                 for (j, h) in hazard_sum[k].iter_mut().enumerate() {
                     let rate = if out <= *l {
                         leg_sightings += (-*h).exp() * -(-on_first * dt).exp_m1();
@@ -681,9 +891,14 @@ mod tests {
         // heading, the local rate along its straight leg; at the wall a
         // heading uniform over the half-plane away from it, the local rate
         // along that second leg less its outward band, walked step by step
-        // until it leaves the square; the roaming rate past it. The share
-        // of the sightings within 30 s that fall on the first leg, and the
-        // chance of none. 40,000 searchers: sds below 0.003.
+        // until it leaves the square; the roaming rate past it. The local
+        // rate is read at one front point per tick, at an angle phi
+        // uniform over the front half-circle, as `pi cos phi` times the
+        // density there (none past the walls): its mean is the front arc's
+        // integral (`FRONT`), so a sighting with chance rate x dt per tick
+        // is the hazard's. The share of the sightings within 30 s that fall
+        // on the first leg, and the chance of none. 40,000 searchers: sds
+        // below 0.003.
         use rand::{Rng, SeedableRng};
         let (cfg, laws) = setup();
         let traffic = Traffic {
@@ -699,6 +914,19 @@ mod tests {
         let (mut on_leg, mut sighted) = (0u32, 0u32);
         let half = 2.0 - cfg.robot_radius;
         let band = 2.0 * cfg.camera_range;
+        let rc = cfg.camera_range;
+        let ahead = |p: [f64; 2], u: [f64; 2], phi: f64| {
+            let (c, s) = (phi.cos(), phi.sin());
+            let q = [
+                p[0] + rc * (c * u[0] - s * u[1]),
+                p[1] + rc * (c * u[1] + s * u[0]),
+            ];
+            if q[0].abs() > half || q[1].abs() > half {
+                0.0
+            } else {
+                0.5 * std::f64::consts::PI * c * layout.density(q[0].hypot(q[1]))
+            }
+        };
         for _ in 0..40_000 {
             let a = rng.random::<f64>() * std::f64::consts::TAU;
             let l = leg(&cfg, &laws, a);
@@ -719,8 +947,10 @@ mod tests {
             let mut second_over = false;
             for tau in 1..=max {
                 let along = v * tau as f64 * dt <= l;
+                let phi = (rng.random::<f64>() - 0.5) * std::f64::consts::PI;
                 let rate = if along {
-                    sweep * layout.density(laws.seeing_radius + v * (tau as f64 - 0.5) * dt)
+                    let r = laws.seeing_radius + v * (tau as f64 - 0.5) * dt;
+                    sweep * ahead([r * u1[0], r * u1[1]], u1, phi)
                 } else if second_over {
                     roam
                 } else {
@@ -734,10 +964,10 @@ mod tests {
                         let back = (w[0] - p[0]) * u1[0] + (w[1] - p[1]) * u1[1] > 0.0;
                         let off = ((p[0] - w[0]) * u1[1] - (p[1] - w[1]) * u1[0]).abs();
                         let fresh = if back { (off / band).min(1.0) } else { 1.0 };
-                        sweep * layout.density(p[0].hypot(p[1])) * fresh
+                        sweep * ahead(p, u2, phi) * fresh
                     }
                 };
-                if rng.random::<f64>() < -(-rate * dt).exp_m1() {
+                if rng.random::<f64>() < rate * dt {
                     sighted += 1;
                     on_leg += u32::from(along);
                     break;
@@ -765,6 +995,80 @@ mod tests {
         let cfg = Config::default();
         let laws = TravelLaws::new(&cfg);
         (cfg, laws)
+    }
+
+    #[test]
+    fn legs_take_nothing_they_cannot_capture_before_t2() {
+        // A leg out of the nest at once (no exit) takes what it sights at
+        // d only while T2 leaves a capture's time after d's distance out;
+        // the chance is a CDF: it falls with distance, from 1 to 0.
+        let cfg = Config {
+            arena_side: 6.0,
+            t2_steps: 200,
+            ..Config::default()
+        };
+        let laws = TravelLaws::new(&cfg);
+        let reach = reach_by_t2(&cfg, &laws, &TickPmf::fixed(0), 800);
+        let per_tick = cfg.robot_speed * cfg.control_period;
+        let last = laws.seeing_radius
+            + (cfg.t2_steps as f64 - capture_s(&cfg) / cfg.control_period) * per_tick;
+        for (k, r) in reach.iter().enumerate() {
+            let d = k as f64 * SURVIVAL_STEP;
+            if d < last - 1e-9 {
+                assert_eq!(*r, 1.0, "at {d} m");
+            } else if d > last + per_tick {
+                assert_eq!(*r, 0.0, "at {d} m");
+            }
+        }
+        // A slower exit shortens the reach by its own length.
+        let late = reach_by_t2(&cfg, &laws, &TickPmf::fixed(50), 800);
+        let at = |r: &[f64], d: f64| interpolate(r, SURVIVAL_STEP, d);
+        assert_eq!(at(&late, last - 50.0 * per_tick - 0.05), 1.0);
+        assert_eq!(at(&late, last - 50.0 * per_tick + 0.05), 0.0);
+        // Ground no leg reaches and no roamer sweeps keeps its items
+        // (finite, not NaN): the layout still holds every item.
+        let layout = Layout::with_exit(
+            &cfg,
+            &laws,
+            Traffic {
+                departures: 0.2,
+                roaming: 0.0,
+            },
+            &TickPmf::fixed(0),
+        );
+        assert!(layout.take_rate(2.9) < 1e-12);
+        assert!(layout.density(2.9).is_finite() && layout.density(2.9) > layout.density(1.0));
+    }
+
+    #[test]
+    fn departures_with_an_item_in_view_sweep_no_leg() {
+        // The share of departures on a leg is the chance that none of the
+        // items is in camera range of the spot: e^-mu, mu the items in view.
+        let (cfg, laws) = setup();
+        let far = Config {
+            camera_range: 1.0,
+            ..cfg.clone()
+        };
+        let traffic = Traffic {
+            departures: 0.2,
+            roaming: 0.5,
+        };
+        let near = Layout::new(&cfg, &laws, traffic);
+        let wide = Layout::new(&far, &TravelLaws::new(&far), traffic);
+        assert!(near.on_a_leg > 0.0 && near.on_a_leg < 1.0);
+        assert!(
+            wide.on_a_leg < near.on_a_leg,
+            "{} {}",
+            wide.on_a_leg,
+            near.on_a_leg
+        );
+        let view = InView::new(&cfg, &near);
+        assert!(
+            (1.0 - view.chance() - near.on_a_leg).abs() < 0.02,
+            "in view {} against {}",
+            view.chance(),
+            1.0 - near.on_a_leg
+        );
     }
 
     #[test]
@@ -809,8 +1113,7 @@ mod tests {
             roaming: 0.5,
         };
         let layout = Layout::new(&cfg, &laws, traffic);
-        let sweep = 2.0 * cfg.camera_range;
-        let again = layout.leg_survival(laws.seeing_radius, sweep);
+        let again = layout.leg_survival(laws.seeing_radius);
         for (a, b) in layout.survival.iter().zip(&again) {
             assert!((a - b).abs() < 1e-4, "{a} against {b}");
         }

@@ -102,7 +102,8 @@ pub struct Rates {
     pub in_view_share: f64,
     pub in_view_lost: f64,
     pub roaming_lost: f64,
-    /// Mean trip, departure to Wait (s).
+    /// Mean trip, departure to Wait (s), the hold of the trapped at the
+    /// rim included (at the steady state).
     pub mean_trip_s: f64,
     /// Seconds the swarm takes to consume one item while it waits for F to
     /// drain to F_d: what one item more or less shifts a run's clock by
@@ -291,6 +292,10 @@ pub fn solve(cfg: &Config, policy: PolicyKind, opts: Options) -> Solution {
     // A trapped robot waits for one of the two beside it to leave, each at
     // rate D / N_w.
     sol.rates.trap_s = steady.waiting / (2.0 * steady.departures).max(1e-12);
+    // The trip kernels leave the trapped robots to the solver; a held
+    // robot is still on its trip (Delivery until it deposits), and by
+    // Little's law the hold per trip is the trapped robots over D.
+    sol.rates.mean_trip_s += steady.trapped / steady.departures.max(1e-12);
     sol.steady = steady;
     sol
 }

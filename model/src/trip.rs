@@ -67,13 +67,17 @@ fn rim_exit(laws: &TravelLaws, start_blocked: f64, reflect: f64, turn_s: f64, dt
     // Each time it is sent back it first turns (the foot-bot: in place).
     let again = laws.crossing.delayed(turn_s, dt);
     let across = laws.crossing.retried(&again, reflect);
-    // A departure not blocked at the start: out at once, or across.
-    let mut p: Vec<f64> = across
-        .p
-        .iter()
-        .map(|x| x * (1.0 - outwards) / (1.0 - q))
-        .collect();
-    p[0] += (outwards - q) / (1.0 - q);
+    // A departure not blocked at the start turns to its heading
+    // (`TravelLaws::turn_out`, `turn_in`), then is out at once, or across.
+    let across = laws.turn_in.plus(&across);
+    let len = across.p.len().max(laws.turn_out.p.len());
+    let mut p = vec![0.0; len];
+    for (k, x) in across.p.iter().enumerate() {
+        p[k] += x * (1.0 - outwards) / (1.0 - q);
+    }
+    for (k, x) in laws.turn_out.p.iter().enumerate() {
+        p[k] += x * (outwards - q) / (1.0 - q);
+    }
     let unblocked = TickPmf { p };
     if q <= 0.0 {
         return unblocked;
@@ -289,7 +293,6 @@ impl TripLegs {
     /// ticks.
     pub fn new(cfg: &Config, laws: &TravelLaws, enc: &Encounters, fb: Feedback) -> Self {
         let dt = cfg.control_period;
-        let touch = cfg.robot_radius + cfg.food_radius;
         let ticks = |seconds: f64| (seconds / dt).round().max(0.0) as usize;
         // Getting past the crowd at the rim takes time (the contact robot's
         // side-steps, the foot-bot's threading); the trapped ones are held
@@ -301,7 +304,14 @@ impl TripLegs {
         let cycle = side_step_cycle(cfg);
         let sliding_s = enc.sliding_s(fb.standing, fb.trapped, cycle);
         let own_gap_s = enc.own_gap_sliding_s(fb.standing, fb.trapped, cycle);
-        let layout = Layout::new(cfg, laws, fb.traffic);
+        let exit_rim = rim_exit(
+            laws,
+            enc.rim_start_blocked(fb.standing),
+            enc.rim_reflection(fb.standing),
+            reflection_turn_s(cfg),
+            dt,
+        );
+        let layout = Layout::with_exit(cfg, laws, fb.traffic, &exit_rim);
         let mut in_view = InView::new(cfg, &layout);
         let in_view_own_gap = in_view_own_gap(cfg, enc, fb.standing);
         let slide = ticks(in_view_own_gap * own_gap_s + (1.0 - in_view_own_gap) * sliding_s);
@@ -323,15 +333,8 @@ impl TripLegs {
         };
         in_view.outcomes = delay_captures(&in_view.outcomes, &held, dt);
         let search = SearchHazard::with_layout(cfg, laws, &layout);
-        let exit_rim = rim_exit(
-            laws,
-            enc.rim_start_blocked(fb.standing),
-            enc.rim_reflection(fb.standing),
-            reflection_turn_s(cfg),
-            dt,
-        );
         let own_gap = own_gap_by_tick(cfg, laws, enc, fb.standing, &search);
-        let capture_s = (cfg.camera_range - touch).max(0.0) / cfg.robot_speed;
+        let capture_s = crate::harvest::capture_s(cfg);
         let (contests, roaming_contest) = search_contests(cfg, laws, &layout, &search, capture_s);
         let searching = (cfg.t2_steps as usize).saturating_sub(exit_rim.mean().round() as usize);
         let by_own_gap = search.share(&own_gap, searching.max(1));
@@ -572,16 +575,27 @@ impl TripKernels {
                     continue;
                 }
                 let a = e + tau;
-                found[a] += x * cohort.grabbed[tau];
-                found_on_leg[a] += x * cohort.grabbed[tau] * legs.own_gap_at(tau);
+                // A capture still going at T2 is given up then, and its
+                // robot goes home (`controller`, `capture_gives_up`).
+                let grabbed = x * cohort.grabbed[tau];
+                if a + legs.capture <= k2 {
+                    found[a] += grabbed;
+                    found_on_leg[a] += grabbed * legs.own_gap_at(tau);
+                } else {
+                    capture_in[a] += grabbed;
+                    leave_lost[k2] += grabbed;
+                    late[k2] += grabbed;
+                }
                 let lost = x * cohort.lost[tau];
                 if lost > 0.0 {
-                    losses += lost;
                     capture_in[a] += lost;
                     let back = a + legs.contest_at(tau).1;
-                    leave_lost[back] += lost;
-                    if back > k2 {
-                        late[back] += lost;
+                    if back <= k2 {
+                        losses += lost;
+                        leave_lost[back] += lost;
+                    } else {
+                        leave_lost[k2] += lost;
+                        late[k2] += lost;
                     }
                 }
             }
@@ -816,17 +830,20 @@ mod tests {
 
     #[test]
     fn success_is_the_sighting_chance_before_t2() {
-        // Exit at once, then a sighting with chance q per tick for 600 ticks.
+        // Exit at once, then a sighting with chance q per tick for 600
+        // ticks; a capture (2 ticks) still going at T2 is given up, so only
+        // the sightings of the first 598 ticks deliver.
         let exit = TickPmf::fixed(0);
         let delivery = TickPmf::fixed(5);
         let homing = TickPmf::fixed(7);
         let k = TripKernels::new(&legs(exit, delivery, homing), Start::Lattice);
-        let expected = 1.0 - 0.99f64.powi(600);
+        let expected = 1.0 - 0.99f64.powi(598);
         assert!((k.success() - expected).abs() < 1e-12);
         // A successful trip of sighting age a returns at a + 2 + 5 + 10.
         assert!((k.credit[1 + 17] - 0.01).abs() < 1e-12);
-        // Empty-handed robots come back at 600 + 7 (the rest of tick 607's
-        // arrivals are loaded robots, credited as they arrive).
-        assert!((k.to_wait[607] - k.credit[607] - 0.99f64.powi(600)).abs() < 1e-12);
+        // Empty-handed robots, the given-up captures among them, come back
+        // at 600 + 7 (the rest of tick 607's arrivals are loaded robots,
+        // credited as they arrive).
+        assert!((k.to_wait[607] - k.credit[607] - 0.99f64.powi(598)).abs() < 1e-12);
     }
 }
