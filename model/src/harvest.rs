@@ -34,11 +34,66 @@ pub fn uniform_rate(cfg: &Config, laws: &TravelLaws) -> f64 {
     2.0 * cfg.camera_range * cfg.robot_speed * cfg.n_food as f64 / laws.robot_area
 }
 
-/// Length of the outward leg (m) from the seeing radius to the wall of the
-/// robot-centre square, along heading `a` from the centre.
-fn leg(cfg: &Config, laws: &TravelLaws, a: f64) -> f64 {
-    let half = 0.5 * cfg.arena_side - cfg.robot_radius;
-    (half / a.cos().abs().max(a.sin().abs()) - laws.seeing_radius).max(0.0)
+/// Angles (rad) between an outward leg and the radial where it leaves the
+/// seeing circle: uniform over (-pi/2, pi/2), at `EXIT_ANGLES` midpoints. A
+/// departure from the rim on a uniform heading leaves at once at such an
+/// angle, or crosses the nest and leaves the far side at the angle it
+/// entered at (a chord's two ends make the same angle with the radial).
+const EXIT_ANGLES: usize = 4;
+
+fn exit_angles() -> impl Iterator<Item = f64> {
+    (0..EXIT_ANGLES).map(|k| ((k as f64 + 0.5) / EXIT_ANGLES as f64 - 0.5) * std::f64::consts::PI)
+}
+
+/// A searcher's outward leg: from the seeing circle of radius `seeing`,
+/// where it leaves along heading `a` at exit angle `psi` to the radial, to
+/// the wall of the robot-centre square. Positions are from the nest
+/// centre.
+#[derive(Clone, Copy, Debug)]
+struct OutwardLeg {
+    start: [f64; 2],
+    dir: [f64; 2],
+    length: f64,
+}
+
+impl OutwardLeg {
+    fn new(cfg: &Config, seeing: f64, a: f64, psi: f64) -> Self {
+        let half = 0.5 * cfg.arena_side - cfg.robot_radius;
+        let dir = [a.cos(), a.sin()];
+        let start = [seeing * (a - psi).cos(), seeing * (a - psi).sin()];
+        let length = to_wall(start, dir, half);
+        OutwardLeg { start, dir, length }
+    }
+
+    fn at(&self, along: f64) -> [f64; 2] {
+        [
+            self.start[0] + along * self.dir[0],
+            self.start[1] + along * self.dir[1],
+        ]
+    }
+}
+
+/// How far (m) a straight line from `p` along unit `u` runs inside the
+/// square of half side `half` centred on the nest.
+fn to_wall(p: [f64; 2], u: [f64; 2], half: f64) -> f64 {
+    let axis = |p: f64, u: f64| {
+        if u > 1e-12 {
+            (half - p) / u
+        } else if u < -1e-12 {
+            (-half - p) / u
+        } else {
+            f64::INFINITY
+        }
+    };
+    axis(p[0], u[0]).min(axis(p[1], u[1])).max(0.0)
+}
+
+/// The path length (m) a leg leaving the seeing circle (radius `seeing`)
+/// at exit angle `psi` has run when it is at distance `d` from the centre:
+/// `sqrt(d^2 - R^2 sin^2 psi) - R cos psi` (`d - R` for a radial leg).
+fn path_to(seeing: f64, psi: f64, d: f64) -> f64 {
+    let (c, s) = (psi.cos(), psi.sin());
+    ((d * d - seeing * seeing * s * s).max(0.0).sqrt() - seeing * c).max(0.0)
 }
 
 /// Traffic that shapes the item layout, averaged over the mission.
@@ -228,20 +283,29 @@ impl Layout {
 
     /// The share of outward legs that reach each step of the table
     /// unsighted: a leg from the seeing radius sights at `leg_rate` per
-    /// metre (the hazard `SearchHazard` integrates along it), so it is
-    /// still going at d with chance exp(-int_seeing^d leg_rate).
+    /// metre of its path (the hazard `SearchHazard` integrates along it),
+    /// so it is still going at d with chance exp(-int leg_rate ds) along
+    /// its path to d (`path_to`), averaged over the exit angles.
     fn leg_survival(&self, seeing: f64) -> Vec<f64> {
-        let mut integral = 0.0;
-        (0..self.survival.len())
-            .map(|k| {
+        let steps = self.survival.len();
+        let rates: Vec<f64> = (0..steps)
+            .map(|k| self.leg_rate(((k as f64 - 0.5) * SURVIVAL_STEP).max(seeing)))
+            .collect();
+        let mut mean = vec![0.0; steps];
+        for psi in exit_angles() {
+            let mut integral = 0.0;
+            let mut before = 0.0;
+            for (k, m) in mean.iter_mut().enumerate() {
                 let d = k as f64 * SURVIVAL_STEP;
                 if d > seeing {
-                    let mid = (d - 0.5 * SURVIVAL_STEP).max(seeing);
-                    integral += self.leg_rate(mid) * (d - (d - SURVIVAL_STEP).max(seeing));
+                    let path = path_to(seeing, psi, d);
+                    integral += rates[k] * (path - before);
+                    before = path;
                 }
-                (-integral).exp()
-            })
-            .collect()
+                *m += (-integral).exp() / EXIT_ANGLES as f64;
+            }
+        }
+        mean
     }
 
     /// Sightings per metre of a searcher at distance `x` from the centre
@@ -353,9 +417,9 @@ pub fn capture_s(cfg: &Config) -> f64 {
 /// given up (`controller`, `capture_gives_up`), so the sighting must come
 /// a capture's time (`capture_s`) before it. A leg that left the nest
 /// after `a` ticks (law `exit`) at the seeing radius reaches d after a
-/// further (d - seeing) / v, so it takes what it sights there with chance
-/// P(exit <= T2 - capture - (d - seeing) / v) (the CDF read linearly
-/// between ticks).
+/// further path_to(d) / v (`path_to`, by exit angle), so it takes what it
+/// sights there with chance P(exit <= T2 - capture - path / v) (the CDF
+/// read linearly between ticks), averaged over the exit angles.
 fn reach_by_t2(cfg: &Config, laws: &TravelLaws, exit: &TickPmf, steps: usize) -> Vec<f64> {
     let per_tick = cfg.robot_speed * cfg.control_period;
     let k2 = cfg.t2_steps as f64 - capture_s(cfg) / cfg.control_period;
@@ -377,8 +441,11 @@ fn reach_by_t2(cfg: &Config, laws: &TravelLaws, exit: &TickPmf, steps: usize) ->
     };
     (0..steps)
         .map(|k| {
-            let out = (k as f64 * SURVIVAL_STEP - laws.seeing_radius).max(0.0) / per_tick;
-            cdf_at(k2 - out)
+            let d = k as f64 * SURVIVAL_STEP;
+            exit_angles()
+                .map(|psi| cdf_at(k2 - path_to(laws.seeing_radius, psi, d) / per_tick))
+                .sum::<f64>()
+                / EXIT_ANGLES as f64
         })
         .collect()
 }
@@ -443,32 +510,22 @@ struct SecondLeg {
 }
 
 impl SecondLeg {
-    /// The second legs after an outward leg on heading `a`.
-    fn fan(cfg: &Config, a: f64) -> Vec<SecondLeg> {
+    /// The second legs after an outward leg along unit `dir` that met the
+    /// wall at `start`.
+    fn fan(cfg: &Config, start: [f64; 2], dir: [f64; 2]) -> Vec<SecondLeg> {
         let half = 0.5 * cfg.arena_side - cfg.robot_radius;
-        let (c, s) = (a.cos(), a.sin());
-        let reach = half / c.abs().max(s.abs());
-        let start = [reach * c, reach * s];
-        let normal = if c.abs() >= s.abs() {
-            [-c.signum(), 0.0]
+        let [c, s] = dir;
+        let normal = if start[0].abs() >= start[1].abs() {
+            [-start[0].signum(), 0.0]
         } else {
-            [0.0, -s.signum()]
+            [0.0, -start[1].signum()]
         };
         let base = normal[1].atan2(normal[0]);
         (0..SECOND_LEGS)
             .map(|j| {
                 let phi = ((j as f64 + 0.5) / SECOND_LEGS as f64 - 0.5) * std::f64::consts::PI;
                 let (dx, dy) = ((base + phi).cos(), (base + phi).sin());
-                let exit = |p: f64, u: f64| {
-                    if u > 1e-12 {
-                        (half - p) / u
-                    } else if u < -1e-12 {
-                        (-half - p) / u
-                    } else {
-                        f64::INFINITY
-                    }
-                };
-                let length = exit(start[0], dx).min(exit(start[1], dy)).max(0.0);
+                let length = to_wall(start, [dx, dy], half);
                 // Running back along the outward leg (towards -(c, s)).
                 let back = -(dx * c + dy * s) > 0.0;
                 let overlap_sin = if back { (dx * s - dy * c).abs() } else { 1.0 };
@@ -702,10 +759,16 @@ impl SearchHazard {
         let headings: Vec<f64> = (0..quadrant)
             .map(|k| (k as f64 + 0.5) * std::f64::consts::TAU / HEADINGS as f64)
             .collect();
-        let legs: Vec<f64> = headings.iter().map(|&a| leg(cfg, laws, a)).collect();
-        let seconds: Vec<Vec<SecondLeg>> =
-            headings.iter().map(|&a| SecondLeg::fan(cfg, a)).collect();
-        let longest = legs.iter().cloned().fold(0.0, f64::max);
+        let legs: Vec<OutwardLeg> = headings
+            .iter()
+            .flat_map(|&a| exit_angles().map(move |psi| (a, psi)))
+            .map(|(a, psi)| OutwardLeg::new(cfg, laws.seeing_radius, a, psi))
+            .collect();
+        let seconds: Vec<Vec<SecondLeg>> = legs
+            .iter()
+            .map(|l| SecondLeg::fan(cfg, l.at(l.length), l.dir))
+            .collect();
+        let longest = legs.iter().map(|l| l.length).fold(0.0, f64::max);
         let longest_second = seconds
             .iter()
             .flatten()
@@ -718,7 +781,7 @@ impl SearchHazard {
         let half = 0.5 * cfg.arena_side - cfg.robot_radius;
         // Survival per (heading, second leg), then of the mixture.
         let fan = SECOND_LEGS as f64;
-        let mut hazard_sum = vec![vec![0.0f64; SECOND_LEGS]; quadrant];
+        let mut hazard_sum = vec![vec![0.0f64; SECOND_LEGS]; legs.len()];
         let mut survival = Vec::with_capacity(ticks + 1);
         survival.push(1.0);
         let mut outward_s = 0.0;
@@ -726,19 +789,19 @@ impl SearchHazard {
         // Second legs: unsighted searchers x rate, and unsighted searchers.
         let mut second = (0.0, 0.0);
         for tau in 1..=ticks {
-            let r = laws.seeing_radius + v * (tau as f64 - 0.5) * dt;
+            let along = v * (tau as f64 - 0.5) * dt;
             let out = v * tau as f64 * dt;
             let mut leg_sightings = 0.0;
             let mut still_out = 0.0;
-            for (k, l) in legs.iter().enumerate() {
-                let u = [headings[k].cos(), headings[k].sin()];
-                let on_first = if out <= *l {
-                    sweep * ahead([r * u[0], r * u[1]], u, cfg.camera_range, half, &table)
+            for (k, leg) in legs.iter().enumerate() {
+                let l = leg.length;
+                let on_first = if out <= l {
+                    sweep * ahead(leg.at(along), leg.dir, cfg.camera_range, half, &table)
                 } else {
                     0.0
                 };
                 for (j, h) in hazard_sum[k].iter_mut().enumerate() {
-                    let rate = if out <= *l {
+                    let rate = if out <= l {
                         leg_sightings += (-*h).exp() * -(-on_first * dt).exp_m1();
                         still_out += (-*h).exp();
                         on_first
@@ -756,7 +819,7 @@ impl SearchHazard {
                     *h += rate * dt;
                 }
             }
-            let n = quadrant as f64 * fan;
+            let n = legs.len() as f64 * fan;
             let s = hazard_sum.iter().flatten().map(|h| (-h).exp()).sum::<f64>() / n;
             let sightings = survival[tau - 1] - s;
             on_leg.push(if sightings > 0.0 {
@@ -929,13 +992,20 @@ mod tests {
         };
         for _ in 0..40_000 {
             let a = rng.random::<f64>() * std::f64::consts::TAU;
-            let l = leg(&cfg, &laws, a);
+            let psi = (rng.random::<f64>() - 0.5) * std::f64::consts::PI;
             let u1 = [a.cos(), a.sin()];
-            // Where the leg met the wall: the coordinate at +-half.
-            let w = [
-                (l + laws.seeing_radius) * u1[0],
-                (l + laws.seeing_radius) * u1[1],
+            let p0 = [
+                laws.seeing_radius * (a - psi).cos(),
+                laws.seeing_radius * (a - psi).sin(),
             ];
+            // Walked to the wall in steps of 1 mm.
+            let mut l = 0.0;
+            while (p0[0] + (l + 1e-3) * u1[0]).abs() <= half
+                && (p0[1] + (l + 1e-3) * u1[1]).abs() <= half
+            {
+                l += 1e-3;
+            }
+            let w = [p0[0] + l * u1[0], p0[1] + l * u1[1]];
             let inward = if w[0].abs() >= w[1].abs() {
                 [-w[0].signum(), 0.0]
             } else {
@@ -949,8 +1019,8 @@ mod tests {
                 let along = v * tau as f64 * dt <= l;
                 let phi = (rng.random::<f64>() - 0.5) * std::f64::consts::PI;
                 let rate = if along {
-                    let r = laws.seeing_radius + v * (tau as f64 - 0.5) * dt;
-                    sweep * ahead([r * u1[0], r * u1[1]], u1, phi)
+                    let s1 = v * (tau as f64 - 0.5) * dt;
+                    sweep * ahead([p0[0] + s1 * u1[0], p0[1] + s1 * u1[1]], u1, phi)
                 } else if second_over {
                     roam
                 } else {
@@ -1000,31 +1070,38 @@ mod tests {
     #[test]
     fn legs_take_nothing_they_cannot_capture_before_t2() {
         // A leg out of the nest at once (no exit) takes what it sights at
-        // d only while T2 leaves a capture's time after d's distance out;
-        // the chance is a CDF: it falls with distance, from 1 to 0.
+        // d only while T2 leaves a capture's time after its path to d
+        // (`path_to`, longer for an oblique leg): at each d the share of
+        // the exit angles whose path is short enough; 1 near the nest, 0
+        // far out. A slower exit shortens every path's allowance by its
+        // own length.
         let cfg = Config {
             arena_side: 6.0,
             t2_steps: 200,
             ..Config::default()
         };
         let laws = TravelLaws::new(&cfg);
-        let reach = reach_by_t2(&cfg, &laws, &TickPmf::fixed(0), 800);
         let per_tick = cfg.robot_speed * cfg.control_period;
-        let last = laws.seeing_radius
-            + (cfg.t2_steps as f64 - capture_s(&cfg) / cfg.control_period) * per_tick;
-        for (k, r) in reach.iter().enumerate() {
-            let d = k as f64 * SURVIVAL_STEP;
-            if d < last - 1e-9 {
-                assert_eq!(*r, 1.0, "at {d} m");
-            } else if d > last + per_tick {
-                assert_eq!(*r, 0.0, "at {d} m");
+        let allowance = (cfg.t2_steps as f64 - capture_s(&cfg) / cfg.control_period) * per_tick;
+        for (exit, spare) in [(0, allowance), (50, allowance - 50.0 * per_tick)] {
+            let reach = reach_by_t2(&cfg, &laws, &TickPmf::fixed(exit), 800);
+            let mut checked = 0;
+            for (k, r) in reach.iter().enumerate() {
+                let d = k as f64 * SURVIVAL_STEP;
+                let paths: Vec<f64> = exit_angles()
+                    .map(|psi| path_to(laws.seeing_radius, psi, d))
+                    .collect();
+                // Away from every angle's edge, where the CDF is linear.
+                if paths.iter().any(|p| (p - spare).abs() < per_tick) {
+                    continue;
+                }
+                let share =
+                    paths.iter().filter(|p| **p < spare).count() as f64 / paths.len() as f64;
+                assert!((r - share).abs() < 1e-12, "at {d} m: {r} against {share}");
+                checked += 1;
             }
+            assert!(reach[0] == 1.0 && reach[799] == 0.0 && checked > 700);
         }
-        // A slower exit shortens the reach by its own length.
-        let late = reach_by_t2(&cfg, &laws, &TickPmf::fixed(50), 800);
-        let at = |r: &[f64], d: f64| interpolate(r, SURVIVAL_STEP, d);
-        assert_eq!(at(&late, last - 50.0 * per_tick - 0.05), 1.0);
-        assert_eq!(at(&late, last - 50.0 * per_tick + 0.05), 0.0);
         // Ground no leg reaches and no roamer sweeps keeps its items
         // (finite, not NaN): the layout still holds every item.
         let layout = Layout::with_exit(
@@ -1153,14 +1230,24 @@ mod tests {
 
     #[test]
     fn without_traffic_the_hazard_is_the_sweep_of_uniform_items() {
-        let (cfg, laws) = setup();
+        // An 8 m arena, so that every leg's camera disc is clear of the
+        // nest and of the walls at once.
+        let cfg = Config {
+            arena_side: 8.0,
+            ..Config::default()
+        };
+        let laws = TravelLaws::new(&cfg);
         let hz = SearchHazard::new(&cfg, &laws, Traffic::default());
         // Outward leg: items uniform over the item region, 2 r_c v n / A_items.
         let keep_out = cfg.nest_radius + cfg.food_radius;
         let a_items =
-            (4.0 - 2.0 * cfg.robot_radius).powi(2) - std::f64::consts::PI * keep_out * keep_out;
+            (8.0 - 2.0 * cfg.robot_radius).powi(2) - std::f64::consts::PI * keep_out * keep_out;
         let outward = 2.0 * cfg.camera_range * cfg.robot_speed * 25.0 / a_items;
-        let tau = ((keep_out - laws.seeing_radius) / cfg.robot_speed / 0.1).ceil() as usize + 5;
+        // The most oblique leg's disc clears the nest's keep-out when its
+        // robot is r_c beyond it (`path_to`).
+        let psi = exit_angles().fold(0.0f64, |m, p| m.max(p.abs()));
+        let clear = path_to(laws.seeing_radius, psi, keep_out + cfg.camera_range);
+        let tau = (clear / cfg.robot_speed / 0.1).ceil() as usize + 2;
         let q = hz.at(tau);
         assert!(
             (q - (1.0 - (-outward * 0.1f64).exp())).abs() < 1e-2 * q,
