@@ -679,9 +679,9 @@ pub fn command(args: &LegsArgs) -> Result<(), CliError> {
     let solution = model::solve(&cfg, policy, model::Options::default());
     let laws = model::geometry::TravelLaws::new(&cfg);
     // The trip's own layout: its exit from the rim is the crowd's.
-    let trip = model::trip::TripLegs::new(&cfg, &laws, &solution.encounters, solution.feedback);
-    let items =
-        model::harvest::Layout::with_exit(&cfg, &laws, solution.feedback.traffic, &trip.exit_rim);
+    let fb = solution.feedback;
+    let exit = model::trip::TripLegs::rim_exit(&cfg, &laws, &solution.encounters, fb.standing);
+    let items = model::harvest::Layout::with_exit(&cfg, &laws, fb.traffic, &exit);
     print!("{}", report(&cfg, args, &total, &solution.rates));
     print!("{}", held_report(&cfg, args, &total, &solution));
     print!("{}", avoidance_report(&cfg, &total, &solution));

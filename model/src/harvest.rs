@@ -58,10 +58,9 @@ struct OutwardLeg {
 
 impl OutwardLeg {
     fn new(cfg: &Config, seeing: f64, a: f64, psi: f64) -> Self {
-        let half = 0.5 * cfg.arena_side - cfg.robot_radius;
         let dir = [a.cos(), a.sin()];
         let start = [seeing * (a - psi).cos(), seeing * (a - psi).sin()];
-        let length = to_wall(start, dir, half);
+        let length = to_wall(start, dir, square_half(cfg));
         OutwardLeg { start, dir, length }
     }
 
@@ -71,6 +70,12 @@ impl OutwardLeg {
             self.start[1] + along * self.dir[1],
         ]
     }
+}
+
+/// Half the side of the robot-centre square `[r, L - r]^2`, where items
+/// lie, about the nest centre.
+fn square_half(cfg: &Config) -> f64 {
+    0.5 * cfg.arena_side - cfg.robot_radius
 }
 
 /// How far (m) a straight line from `p` along unit `u` runs inside the
@@ -116,8 +121,15 @@ pub struct Traffic {
 const FRONT: usize = 4;
 
 /// The front half-circle's quadrature for one side: (cos phi, sin phi,
-/// weight), the weights proportional to cos phi and summing to 1.
-fn front_arc() -> [(f64, f64, f64); FRONT] {
+/// weight), the weights proportional to cos phi and summing to 1. Built
+/// once: the hazard reads it for every leg at every tick.
+fn front_arc() -> &'static [(f64, f64, f64); FRONT] {
+    static ARC: std::sync::LazyLock<[(f64, f64, f64); FRONT]> =
+        std::sync::LazyLock::new(front_quadrature);
+    &ARC
+}
+
+fn front_quadrature() -> [(f64, f64, f64); FRONT] {
     let mut arc = [(0.0, 0.0, 0.0); FRONT];
     for (k, a) in arc.iter_mut().enumerate() {
         let phi = (k as f64 + 0.5) / FRONT as f64 * std::f64::consts::FRAC_PI_2;
@@ -226,7 +238,7 @@ impl Layout {
             spot: cfg.nest_radius - arrival_depth(cfg),
             camera: cfg.camera_range,
             seeing: laws.seeing_radius,
-            half: 0.5 * cfg.arena_side - cfg.robot_radius,
+            half: square_half(cfg),
             keep_out,
             uniform: cfg.n_food as f64 / area,
             mean_take: 0.0,
@@ -237,7 +249,7 @@ impl Layout {
             // "Searching").
             for _ in 0..LAYOUT_ITERATIONS {
                 layout.normalise(&rings, cfg.n_food as f64);
-                let next = layout.leg_survival(laws.seeing_radius);
+                let next = layout.leg_survival();
                 let mut change = 0.0f64;
                 for (s, n) in layout.survival.iter_mut().zip(&next) {
                     let mixed = 0.5 * (*s + n);
@@ -286,8 +298,8 @@ impl Layout {
     /// metre of its path (the hazard `SearchHazard` integrates along it),
     /// so it is still going at d with chance exp(-int leg_rate ds) along
     /// its path to d (`path_to`), averaged over the exit angles.
-    fn leg_survival(&self, seeing: f64) -> Vec<f64> {
-        let steps = self.survival.len();
+    fn leg_survival(&self) -> Vec<f64> {
+        let (seeing, steps) = (self.seeing, self.survival.len());
         let rates: Vec<f64> = (0..steps)
             .map(|k| self.leg_rate(((k as f64 - 0.5) * SURVIVAL_STEP).max(seeing)))
             .collect();
@@ -310,9 +322,9 @@ impl Layout {
 
     /// Sightings per metre of a searcher at distance `x` from the centre
     /// heading straight out (`FRONT`): `2 r_c` times the density on its
-    /// camera's front half-circle, weighted by `cos phi`.
-    /// Averaged over headings, a front point at distance D lies inside
-    /// the item square for the share of headings `inside_share(D)`.
+    /// camera's front half-circle, weighted by `cos phi`. Averaged over
+    /// headings, a front point at distance D lies inside the item square
+    /// for the share of headings `inside_share(D)`.
     pub fn leg_rate(&self, x: f64) -> f64 {
         let rc = self.camera;
         2.0 * rc
@@ -513,7 +525,7 @@ impl SecondLeg {
     /// The second legs after an outward leg along unit `dir` that met the
     /// wall at `start`.
     fn fan(cfg: &Config, start: [f64; 2], dir: [f64; 2]) -> Vec<SecondLeg> {
-        let half = 0.5 * cfg.arena_side - cfg.robot_radius;
+        let half = square_half(cfg);
         let [c, s] = dir;
         let normal = if start[0].abs() >= start[1].abs() {
             [-start[0].signum(), 0.0]
@@ -778,7 +790,7 @@ impl SearchHazard {
             .min(cfg.t2_steps as usize + 1)
             .max((longest / v / dt).ceil() as usize + 1);
         let table = DensityTable::new(layout, longest.max(1.0) * 2.0 + 1.0);
-        let half = 0.5 * cfg.arena_side - cfg.robot_radius;
+        let half = square_half(cfg);
         // Survival per (heading, second leg), then of the mixture.
         let fan = SECOND_LEGS as f64;
         let mut hazard_sum = vec![vec![0.0f64; SECOND_LEGS]; legs.len()];
@@ -1190,7 +1202,7 @@ mod tests {
             roaming: 0.5,
         };
         let layout = Layout::new(&cfg, &laws, traffic);
-        let again = layout.leg_survival(laws.seeing_radius);
+        let again = layout.leg_survival();
         for (a, b) in layout.survival.iter().zip(&again) {
             assert!((a - b).abs() < 1e-4, "{a} against {b}");
         }

@@ -304,13 +304,7 @@ impl TripLegs {
         let cycle = side_step_cycle(cfg);
         let sliding_s = enc.sliding_s(fb.standing, fb.trapped, cycle);
         let own_gap_s = enc.own_gap_sliding_s(fb.standing, fb.trapped, cycle);
-        let exit_rim = rim_exit(
-            laws,
-            enc.rim_start_blocked(fb.standing),
-            enc.rim_reflection(fb.standing),
-            reflection_turn_s(cfg),
-            dt,
-        );
+        let exit_rim = Self::rim_exit(cfg, laws, enc, fb.standing);
         let layout = Layout::with_exit(cfg, laws, fb.traffic, &exit_rim);
         let mut in_view = InView::new(cfg, &layout);
         let in_view_own_gap = in_view_own_gap(cfg, enc, fb.standing);
@@ -357,6 +351,18 @@ impl TripLegs {
             homing_inside: laws.homing.p[0],
             homing: outside(&laws.homing).delayed(arrival_delay, dt),
         }
+    }
+
+    /// Leaving the nest from the rim with `standing` robots on it (`exit_rim`;
+    /// the item layout reads it too, `Layout::with_exit`).
+    pub fn rim_exit(cfg: &Config, laws: &TravelLaws, enc: &Encounters, standing: f64) -> TickPmf {
+        rim_exit(
+            laws,
+            enc.rim_start_blocked(standing),
+            enc.rim_reflection(standing),
+            reflection_turn_s(cfg),
+            cfg.control_period,
+        )
     }
 
     /// The chance that a sighting in tick `tau >= 1` out brings the robot
