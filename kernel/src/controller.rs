@@ -750,9 +750,7 @@ impl Sim<'_> {
             // The reference shortens its last step to land on the heading
             // at a tick: the turn takes whole control steps.
             let period = self.cfg.control_period;
-            let steps = (delta.abs() / (self.turn_rate * period) - 1e-9)
-                .ceil()
-                .max(1.0);
+            let steps = crate::sim::ceil(delta.abs() / (self.turn_rate * period) - 1e-9).max(1.0);
             until = (crate::sim::tick_index(t, period) + steps) * period;
             rate = delta.abs() / (until - t);
         }

@@ -189,7 +189,7 @@ impl EventKey {
     /// packed below one another (`ID_BITS` each). The calendar's heap
     /// compares these, then the slot it stores beside them (two or three
     /// integer comparisons instead of a float and four fields).
-    fn packed(&self) -> (u64, u64) {
+    fn packed(&self) -> Packed {
         let b = self.t.to_bits();
         let time = if b >> 63 == 1 { !b } else { b | 1 << 63 };
         debug_assert!(self.rank < 1 << (64 - 2 * ID_BITS));
@@ -197,7 +197,44 @@ impl EventKey {
         let id = |x: usize| x as u64 & ((1 << ID_BITS) - 1);
         let tail =
             (self.rank as u64) << (2 * ID_BITS) | id(self.actor) << ID_BITS | id(self.partner);
-        (time, tail)
+        Packed { time, tail }
+    }
+}
+
+/// A key but its slot as two integers ([`EventKey::packed`]), ordered as
+/// the one 128-bit integer they make (time above tail): a comparison is a
+/// subtract-with-borrow, not two comparisons and their branches. (Stored
+/// as two `u64`s, so a heap node stays 24 bytes; a `u128` would align it
+/// to 32.)
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Packed {
+    time: u64,
+    tail: u64,
+}
+
+impl Packed {
+    #[inline]
+    fn wide(self) -> u128 {
+        (self.time as u128) << 64 | self.tail as u128
+    }
+}
+
+impl Ord for Packed {
+    #[inline]
+    fn cmp(&self, other: &Self) -> Ordering {
+        self.wide().cmp(&other.wide())
+    }
+}
+
+impl PartialOrd for Packed {
+    #[inline]
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+
+    #[inline]
+    fn lt(&self, other: &Self) -> bool {
+        self.wide() < other.wide()
     }
 }
 
@@ -208,7 +245,7 @@ const ID_BITS: u32 = 29;
 
 /// One pending event per slot, ordered by [`EventKey`].
 pub struct Calendar {
-    queue: IndexedHeap<(u64, u64)>,
+    queue: IndexedHeap<Packed>,
     /// Each slot's event and its time (its key follows from them and the
     /// slot: half the bytes of keeping the key too).
     pending: Vec<Option<(f64, Event)>>,
@@ -228,6 +265,14 @@ impl Calendar {
     /// Replaces whatever `slot` had pending with `event` at time `t`.
     pub fn schedule(&mut self, slot: usize, t: f64, event: Event) {
         debug_assert!(t.is_finite(), "event time must be finite");
+        // A re-prediction that finds what is pending already (its partner
+        // moved, its own motion did not) leaves the heap as it is: the same
+        // key at the same place. (Bits, not `==`: -0 and +0 order apart.)
+        if let Some((pt, pe)) = self.pending[slot] {
+            if pt.to_bits() == t.to_bits() && pe == event {
+                return;
+            }
+        }
         let key = EventKey::of(t, &event, slot);
         self.pending[slot] = Some((t, event));
         self.queue.set(slot, key.packed());

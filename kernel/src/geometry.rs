@@ -237,23 +237,46 @@ pub fn capsule_span(q: Vec2, w: Vec2, a: Vec2, b: Vec2, radius: f64) -> Option<S
     Span::hull(ends, slab)
 }
 
-/// How much wider than a ray's capsule [`ray_box_span`]'s box is, relative
-/// to the radius. The box is computed in the ray's own unit direction `u`,
-/// the capsule in `(b - a) / |b - a|`, which differ by rounding (~1e-16);
-/// over any reachable time (up to 1e5 s at the robots' speeds) that moves
-/// the box's sides by far less than this margin, so the box's span holds
-/// the capsule's in floating point too.
+/// How much wider than a ray's capsule [`ray_box`] is, relative to the
+/// radius. The box is computed in the ray's own unit direction `u`, the
+/// capsule in `(b - a) / |b - a|`, which differ by rounding (~1e-16); over
+/// any reachable time (up to 1e5 s at the robots' speeds) that moves the
+/// box's sides by far less than this margin, so the box's span holds the
+/// capsule's in floating point too.
 const RAY_BOX_MARGIN: f64 = 1e-7;
 
-/// When a point moving as `q + w t` is inside the box about the ray from
-/// `s0 u` to `s1 u` (`u` a unit vector), `radius` (and a relative
-/// `RAY_BOX_MARGIN`) on every side: a superset of `capsule_span` for that
-/// ray at no square root, so its start bounds the capsule's from below and
-/// a line that misses the box misses the capsule.
-#[inline]
-pub fn ray_box_span(q: Vec2, w: Vec2, u: Vec2, s0: f64, s1: f64, radius: f64) -> Option<Span> {
+/// The box about the ray from `s0 u` to `s1 u`, `radius` (and a relative
+/// `RAY_BOX_MARGIN`) on every side, in the ray's own frame (`x` along the
+/// ray): `((lo, hi), half)` for [`box_span`] and [`box_entry`]. A superset
+/// of that ray's capsule at no square root, so the start of a point's
+/// span in it bounds `capsule_span`'s from below, and a line that misses
+/// the box misses the capsule.
+pub fn ray_box(s0: f64, s1: f64, radius: f64) -> ((f64, f64), f64) {
     let r = radius * (1.0 + RAY_BOX_MARGIN);
-    box_span(q, w, u, (s0 - r, s1 + r), r)
+    ((s0 - r, s1 + r), r)
+}
+
+/// When (t >= 0) a point moving as `q + w t` first lies in the box
+/// `{x in [lo, hi], |y| <= half}`: the start of [`box_span`] along the
+/// `x` axis, for gates that need only that. The spans' ends are compared
+/// as plain numbers, not by `f64::min` and `max` (whose NaN handling is
+/// half the instructions): the inputs are finite, so no NaN arises.
+#[inline]
+pub fn box_entry(q: Vec2, w: Vec2, (lo, hi): (f64, f64), half: f64) -> Option<f64> {
+    #[inline]
+    fn slab(x0: f64, rate: f64, lo: f64, hi: f64) -> Option<(f64, f64)> {
+        if rate == 0.0 {
+            return (x0 >= lo && x0 <= hi).then_some((0.0, f64::INFINITY));
+        }
+        let (t1, t2) = ((lo - x0) / rate, (hi - x0) / rate);
+        Some(if t1 < t2 { (t1, t2) } else { (t2, t1) })
+    }
+    let (a_in, a_out) = slab(q.x, w.x, lo, hi)?;
+    let (b_in, b_out) = slab(q.y, w.y, -half, half)?;
+    let start = if a_in > b_in { a_in } else { b_in };
+    let start = if start > 0.0 { start } else { 0.0 };
+    let end = if a_out < b_out { a_out } else { b_out };
+    (start <= end).then_some(start)
 }
 
 /// When a point moving as `q + w t` is inside the box `{x : x.u in [lo, hi],
@@ -271,16 +294,16 @@ pub fn box_span(q: Vec2, w: Vec2, u: Vec2, (lo, hi): (f64, f64), half: f64) -> O
 }
 
 /// The box, in a ring's frame (`x` along the heading), that holds every
-/// box of `ray_box_span` for rays of body-frame directions `dirs` from
+/// [`ray_box`] for rays of body-frame directions `dirs` from
 /// `s0` to `s1` about bodies of `radius`: `((lo, hi), half)` for
 /// [`box_span`], widened by a relative 1e-9 so that rounding in either
 /// frame never puts a ray's box outside it.
 pub fn rays_bounding_box(dirs: &[Vec2], s0: f64, s1: f64, radius: f64) -> ((f64, f64), f64) {
-    let r = radius * (1.0 + RAY_BOX_MARGIN);
+    let ((near, far), r) = ray_box(s0, s1, radius);
     let (mut lo, mut hi, mut half) = (f64::INFINITY, f64::NEG_INFINITY, 0.0f64);
     for u in dirs {
         let n = Vec2::new(-u.y, u.x);
-        for along in [s0 - r, s1 + r] {
+        for along in [near, far] {
             for side in [-r, r] {
                 let c = u * along + n * side;
                 (lo, hi, half) = (lo.min(c.x), hi.max(c.x), half.max(c.y.abs()));
@@ -529,6 +552,7 @@ mod tests {
         use rand::{Rng, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(14);
         let (s0, s1, radius) = (0.085, 0.185, 0.085);
+        let (box_along, box_half) = ray_box(s0, s1, radius);
         let mut met = 0;
         for k in 0..200_000 {
             let u = nalgebra::Rotation2::new(rng.random_range(-3.2..3.2)) * Vec2::new(1.0, 0.0);
@@ -548,7 +572,7 @@ mod tests {
                 on_ray + off - w * rng.random_range(0.1..100.0)
             };
             let caps = capsule_span(q, w, u * s0, u * s1, radius);
-            let bx = ray_box_span(q, w, u, s0, s1, radius);
+            let bx = box_span(q, w, u, box_along, box_half);
             if let Some(c) = caps {
                 met += 1;
                 let b = bx.unwrap_or_else(|| panic!("box missed: q {q:?} w {w:?} u {u:?}"));
@@ -556,6 +580,41 @@ mod tests {
             }
         }
         assert!(met > 10_000, "only {met} lines met a capsule");
+    }
+
+    /// `box_entry` is where `box_span` along the x axis starts, on random
+    /// lines, lines through the box's corners and along its sides, and
+    /// still or axis-parallel motion.
+    #[test]
+    fn box_entry_is_the_box_span_start() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(22);
+        let (along, half) = ray_box(0.085, 0.185, 0.085);
+        let mut met = 0;
+        for k in 0..200_000 {
+            let mut w = Vec2::new(rng.random_range(-0.6..0.6), rng.random_range(-0.6..0.6));
+            match k % 5 {
+                1 => w.x = 0.0,
+                2 => w.y = 0.0,
+                3 => w = Vec2::zeros(),
+                _ => {}
+            }
+            let q = if k % 2 == 0 {
+                Vec2::new(rng.random_range(-0.6..0.6), rng.random_range(-0.6..0.6))
+            } else {
+                let x = if rng.random_bool(0.5) {
+                    along.0
+                } else {
+                    along.1
+                };
+                let y = if rng.random_bool(0.5) { half } else { -half };
+                Vec2::new(x, y) - w * rng.random_range(0.0..10.0)
+            };
+            let want = box_span(q, w, Vec2::x(), along, half).map(|s| s.start);
+            assert_eq!(box_entry(q, w, along, half), want, "q {q:?} w {w:?}");
+            met += usize::from(want.is_some());
+        }
+        assert!(met > 10_000, "only {met} lines met the box");
     }
 
     /// The ring's front box holds every front ray's box, whatever the
@@ -571,7 +630,7 @@ mod tests {
             .map(|k| crate::heading::unit((-67.5 + 15.0 * k as f64).to_radians()))
             .collect();
         let (along, half) = rays_bounding_box(&dirs, s0, s1, radius);
-        let r = radius * (1.0 + RAY_BOX_MARGIN);
+        let (ray_along, ray_half) = ray_box(s0, s1, radius);
         let mut met = 0;
         for k in 0..200_000 {
             let rot = nalgebra::Rotation2::new(rng.random_range(-3.2..3.2));
@@ -582,13 +641,21 @@ mod tests {
             } else {
                 // Through a corner of the ray's box, or along its side.
                 let n = Vec2::new(-ray.y, ray.x);
-                let end = if rng.random_bool(0.5) { s0 - r } else { s1 + r };
-                let side = if rng.random_bool(0.5) { r } else { -r };
+                let end = if rng.random_bool(0.5) {
+                    ray_along.0
+                } else {
+                    ray_along.1
+                };
+                let side = if rng.random_bool(0.5) {
+                    ray_half
+                } else {
+                    -ray_half
+                };
                 let at = ray * end + n * side * (1.0 + rng.random_range(-1e-12..1e-12));
                 let w = if k % 4 == 1 { ray * w.norm() } else { w };
                 at - w * rng.random_range(0.1..100.0)
             };
-            let Some(b) = ray_box_span(q, w, ray, s0, s1, radius) else {
+            let Some(b) = box_span(q, w, ray, ray_along, ray_half) else {
                 continue;
             };
             met += 1;

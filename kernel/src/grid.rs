@@ -79,6 +79,108 @@ pub struct Grid {
     food_cell: Vec<u32>,
 }
 
+/// The cells of a block, rows then columns, one step at a time: the walk
+/// [`MembersNear`] and [`FoodNear`] share.
+struct BlockWalk {
+    k: usize,
+    /// The block's columns `x0..=x1` and last row `y1`.
+    x0: usize,
+    x1: usize,
+    y1: usize,
+    /// The cell being given.
+    at: (usize, usize),
+}
+
+impl BlockWalk {
+    /// The cells within `rings` cells of `cell` (a square block, clipped
+    /// to the arena), from its first.
+    fn around(k: usize, cell: u32, rings: usize) -> Self {
+        let (cx, cy) = (cell as usize % k, cell as usize / k);
+        let x0 = cx.saturating_sub(rings);
+        let y0 = cy.saturating_sub(rings);
+        BlockWalk {
+            k,
+            x0,
+            x1: (cx + rings).min(k - 1),
+            y1: (cy + rings).min(k - 1),
+            at: (x0, y0),
+        }
+    }
+
+    /// The index of the cell at `at`.
+    #[inline]
+    fn cell(&self) -> usize {
+        self.at.1 * self.k + self.at.0
+    }
+
+    /// Moves to the next cell and gives its index, or `None` past the last.
+    #[inline]
+    fn advance(&mut self) -> Option<usize> {
+        let (mut x, mut y) = self.at;
+        if x < self.x1 {
+            x += 1;
+        } else if y < self.y1 {
+            (x, y) = (self.x0, y + 1);
+        } else {
+            return None;
+        }
+        self.at = (x, y);
+        Some(self.cell())
+    }
+}
+
+/// The members of a 3 x 3 block of cells, by cell (rows, then columns),
+/// then by insertion ([`Grid::members_near`]). Written out rather than as
+/// nested `flat_map`s: every prediction walks one, and the nested adapters
+/// cost more than the members' own tests.
+pub struct MembersNear<'a> {
+    cells: &'a [Vec<Member>],
+    walk: BlockWalk,
+    /// What is left of the current cell's members.
+    members: std::slice::Iter<'a, Member>,
+}
+
+impl<'a> Iterator for MembersNear<'a> {
+    type Item = &'a Member;
+
+    #[inline]
+    fn next(&mut self) -> Option<&'a Member> {
+        loop {
+            if let Some(m) = self.members.next() {
+                return Some(m);
+            }
+            self.members = self.cells[self.walk.advance()?].iter();
+        }
+    }
+}
+
+/// The food slots of a block of cells, by cell (rows, then columns), then
+/// down each cell's list ([`Grid::food_near`]): a searcher's prediction
+/// walks 25 cells, most of them empty, so the walk is written out.
+pub struct FoodNear<'a> {
+    head: &'a [u32],
+    next: &'a [u32],
+    walk: BlockWalk,
+    /// The next slot of the current cell, or `NO_SLOT`.
+    slot: u32,
+}
+
+impl Iterator for FoodNear<'_> {
+    type Item = usize;
+
+    #[inline]
+    fn next(&mut self) -> Option<usize> {
+        loop {
+            if self.slot != NO_SLOT {
+                let s = self.slot as usize;
+                self.slot = self.next[s];
+                return Some(s);
+            }
+            self.slot = self.head[self.walk.advance()?];
+        }
+    }
+}
+
 /// The end of a cell's food list.
 const NO_SLOT: u32 = u32::MAX;
 
@@ -212,7 +314,9 @@ impl Grid {
         self.insert_food(slot, to);
     }
 
-    /// The food slots in `cell`.
+    /// The food slots in `cell` (the walk `FoodNear` writes out, kept as
+    /// its test's reference).
+    #[cfg(test)]
     fn food_in(&self, cell: usize) -> impl Iterator<Item = usize> + '_ {
         let first = Some(self.food_head[cell]).filter(|&s| s != NO_SLOT);
         std::iter::successors(first, move |&s| {
@@ -243,17 +347,26 @@ impl Grid {
     }
 
     /// The same robots as [`Grid::robots_near`], with their trajectories.
-    pub fn members_near(&self, cell: u32) -> impl Iterator<Item = &Member> + '_ {
-        self.neighbourhood(cell)
-            .flat_map(move |c| self.robots[c].iter())
+    pub fn members_near(&self, cell: u32) -> MembersNear<'_> {
+        let walk = BlockWalk::around(self.k, cell, 1);
+        MembersNear {
+            cells: &self.robots,
+            members: self.robots[walk.cell()].iter(),
+            walk,
+        }
     }
 
     /// Food slots in the block around `cell` that holds every item within
     /// the food reach (`Grid::new`) of a robot in `cell`: `food_rings`
     /// cells each way.
-    pub fn food_near(&self, cell: u32) -> impl Iterator<Item = usize> + '_ {
-        self.block(cell, self.food_rings)
-            .flat_map(move |c| self.food_in(c))
+    pub fn food_near(&self, cell: u32) -> FoodNear<'_> {
+        let walk = BlockWalk::around(self.k, cell, self.food_rings);
+        FoodNear {
+            head: &self.food_head,
+            next: &self.food_next,
+            slot: self.food_head[walk.cell()],
+            walk,
+        }
     }
 
     /// Robots that may see an item in `cell` before leaving their cells:
@@ -387,9 +500,16 @@ mod tests {
                 assert_eq!(m.id as usize, j);
             }
             assert_eq!(g.member(i).p, p);
+            // The block's members, cell by cell, as the cells hold them
+            // (empty cells too: robots crowd into a few).
+            let c = rng.random_range(0..16);
+            let want: Vec<&Member> = g.neighbourhood(c).flat_map(|c| &g.robots[c]).collect();
+            assert_eq!(g.members_near(c).collect::<Vec<_>>(), want);
         }
         let total: usize = (0..16).map(|c| g.robots[c].len()).sum();
         assert_eq!(total, n);
+        let one = Grid::new(4.0, 1, 2, 0, 1.0);
+        assert_eq!(one.members_near(0).count(), 0);
     }
 
     /// Cells smaller than the camera's range: food queries widen to as
@@ -421,5 +541,28 @@ mod tests {
         }
         let item = g.cell_of(Vec2::new(1.0, 1.0));
         assert_eq!(g.robots_near_food(item).collect::<Vec<_>>(), vec![0, 1]);
+    }
+
+    /// The food walk gives each block's slots cell by cell and down each
+    /// cell's list, as the nested walk over `block` and `food_in` does,
+    /// with items piled in a few cells and moved about.
+    #[test]
+    fn food_near_walks_the_block_in_order() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let n = 60;
+        let mut g = Grid::new(4.0, 10, 0, n, 0.5);
+        for s in 0..n {
+            g.insert_food(s, rng.random_range(0..30));
+        }
+        for _ in 0..3_000 {
+            g.move_food(rng.random_range(0..n), rng.random_range(0..100));
+            let c = rng.random_range(0..100);
+            let want: Vec<usize> = g
+                .block(c, g.food_rings)
+                .flat_map(|c| g.food_in(c))
+                .collect();
+            assert_eq!(g.food_near(c).collect::<Vec<_>>(), want);
+        }
     }
 }

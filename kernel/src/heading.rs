@@ -40,7 +40,14 @@ pub enum Allowed {
 
 /// Wraps an angle into `[-pi, pi)`.
 pub fn wrap(a: f64) -> f64 {
-    let w = (a + PI).rem_euclid(TAU) - PI;
+    let x = a + PI;
+    // Already in [0, 2 pi): fmod would return x itself, exactly, for the
+    // cost of a library call (most angles wrapped are within a turn).
+    let w = if (0.0..TAU).contains(&x) {
+        x
+    } else {
+        x.rem_euclid(TAU)
+    } - PI;
     if w >= PI {
         w - TAU
     } else {
@@ -265,6 +272,62 @@ pub struct ReferenceGrid {
     forbidden: Vec<Vec<u64>>,
 }
 
+/// The free grid headings of one reading ([`ReferenceGrid::free`]), in
+/// grid order. A manoeuvre counts them and then takes the k-th, so the
+/// free set is read by its bits (popcount, lowest set bit) rather than
+/// heading by heading: 144 headings are three words.
+#[derive(Clone, Debug)]
+pub struct FreeHeadings {
+    /// Free grid indices not yet given, as bits; words before `word` are
+    /// spent.
+    free: SmallVec<[u64; 8]>,
+    word: usize,
+    k: i64,
+}
+
+impl FreeHeadings {
+    fn heading(&self, j: usize) -> f64 {
+        (j as i64 - self.k) as f64 * PI / self.k as f64
+    }
+}
+
+impl Iterator for FreeHeadings {
+    type Item = f64;
+
+    fn next(&mut self) -> Option<f64> {
+        while let Some(w) = self.free.get_mut(self.word) {
+            if *w != 0 {
+                let j = self.word * 64 + w.trailing_zeros() as usize;
+                *w &= *w - 1;
+                return Some(self.heading(j));
+            }
+            self.word += 1;
+        }
+        None
+    }
+
+    fn count(self) -> usize {
+        let rest = self.free.get(self.word..).unwrap_or_default();
+        rest.iter().map(|w| w.count_ones() as usize).sum()
+    }
+
+    fn nth(&mut self, mut n: usize) -> Option<f64> {
+        while let Some(w) = self.free.get_mut(self.word) {
+            let ones = w.count_ones() as usize;
+            if n < ones {
+                for _ in 0..n {
+                    *w &= *w - 1;
+                }
+                return self.next();
+            }
+            n -= ones;
+            *w = 0;
+            self.word += 1;
+        }
+        None
+    }
+}
+
 /// The reference's `WrapPi`: subtract or add 2 pi until in [-pi, pi].
 fn reference_wrap_pi(mut f: f64) -> f64 {
     let two_pi = 2.0 * PI;
@@ -314,17 +377,23 @@ impl ReferenceGrid {
     /// lit sensors `lit` (sensor indices). Lazy and allocation-free: the
     /// ban is a few words on the stack (144 grid headings at 2.5 degrees),
     /// and a manoeuvre reads the free headings once or twice.
-    pub fn free(&self, lit: impl IntoIterator<Item = usize>) -> impl Iterator<Item = f64> + '_ {
+    pub fn free(&self, lit: impl IntoIterator<Item = usize>) -> FreeHeadings {
         let n = 2 * self.k as usize;
-        let mut banned: SmallVec<[u64; 8]> = smallvec::smallvec![0u64; n.div_ceil(64)];
+        let mut free: SmallVec<[u64; 8]> = smallvec::smallvec![!0u64; n.div_ceil(64)];
         for i in lit {
-            for (b, f) in banned.iter_mut().zip(&self.forbidden[i]) {
-                *b |= f;
+            for (b, f) in free.iter_mut().zip(&self.forbidden[i]) {
+                *b &= !f;
             }
         }
-        (0..n)
-            .filter(move |&j| banned[j / 64] & 1 << (j % 64) == 0)
-            .map(|j| (j as i64 - self.k) as f64 * PI / self.k as f64)
+        if !n.is_multiple_of(64) {
+            // The last word's bits past the grid are no headings.
+            *free.last_mut().expect("a grid has headings") &= (1u64 << (n % 64)) - 1;
+        }
+        FreeHeadings {
+            free,
+            word: 0,
+            k: self.k,
+        }
     }
 
     /// The reference's side-step choice: the free relative heading nearest
@@ -438,6 +507,53 @@ mod tests {
         assert!(f.contains(PI) && f.contains(-PI + 0.2) && !f.contains(0.5));
         assert!((f.nearest(0.2).unwrap() - 1.0).abs() < 1e-12);
         assert!((f.nearest(-0.2).unwrap() + 1.0).abs() < 1e-12);
+    }
+
+    /// The free headings read by their bits are the grid headings no lit
+    /// sensor forbids, in grid order, and `count` and `nth` agree with
+    /// walking them one by one.
+    #[test]
+    fn free_headings_are_the_unforbidden_grid_in_order() {
+        use rand::{Rng, SeedableRng};
+        let grid = ReferenceGrid::new(24, 2.5, 75.0);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        for _ in 0..2_000 {
+            let lit: Vec<usize> = (0..24).filter(|_| rng.random_bool(0.15)).collect();
+            let n = 2 * grid.k as usize;
+            let want: Vec<f64> = (0..n)
+                .filter(|&j| {
+                    lit.iter()
+                        .all(|&i| grid.forbidden[i][j / 64] & 1 << (j % 64) == 0)
+                })
+                .map(|j| (j as i64 - grid.k) as f64 * PI / grid.k as f64)
+                .collect();
+            let got: Vec<f64> = grid.free(lit.iter().copied()).collect();
+            assert_eq!(got, want, "{lit:?}");
+            assert_eq!(grid.free(lit.iter().copied()).count(), want.len());
+            for (k, h) in want.iter().enumerate() {
+                assert_eq!(grid.free(lit.iter().copied()).nth(k), Some(*h));
+            }
+            assert_eq!(grid.free(lit.iter().copied()).nth(want.len()), None);
+        }
+    }
+
+    #[test]
+    fn wrap_agrees_with_the_euclidean_remainder() {
+        let old = |a: f64| {
+            let w = (a + PI).rem_euclid(TAU) - PI;
+            if w >= PI {
+                w - TAU
+            } else {
+                w
+            }
+        };
+        let mut a = -20.0;
+        while a < 20.0 {
+            for x in [a, -PI, PI, -PI - 1e-16, PI - 1e-16, TAU, -0.0, 0.0] {
+                assert_eq!(wrap(x).to_bits(), old(x).to_bits(), "{x}");
+            }
+            a += 0.001_234_567;
+        }
     }
 
     #[test]

@@ -153,18 +153,33 @@ impl<K: Ord + Copy> IndexedHeap<K> {
             if first >= n {
                 break;
             }
-            let last = (first + ARITY).min(n);
-            let mut least = first;
-            for c in first + 1..last {
-                if self.nodes[c] < self.nodes[least] {
-                    least = c;
+            let kids = &self.nodes[first..(first + ARITY).min(n)];
+            // The least child: a full node's four as two pairs and their
+            // winners (independent comparisons), a short last one in turn.
+            // Keys are distinct (slots differ), so either way finds the same.
+            let least = if let [a, b, c, d] = kids {
+                let ab = if b < a { 1 } else { 0 };
+                let cd = if d < c { 3 } else { 2 };
+                if kids[cd] < kids[ab] {
+                    cd
+                } else {
+                    ab
                 }
-            }
-            if node <= self.nodes[least] {
+            } else {
+                let mut least = 0;
+                for c in 1..kids.len() {
+                    if kids[c] < kids[least] {
+                        least = c;
+                    }
+                }
+                least
+            };
+            let (child, at_child) = (kids[least], first + least);
+            if node <= child {
                 break;
             }
-            self.place(at, self.nodes[least]);
-            at = least;
+            self.place(at, child);
+            at = at_child;
         }
         self.place(at, node);
     }

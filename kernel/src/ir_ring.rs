@@ -19,7 +19,8 @@
 
 use crate::config::Config;
 use crate::geometry::{
-    point_segment_distance, rays_bounding_box, wall_distance, Vec2, WALL_NORMALS,
+    box_entry, point_segment_distance, ray_box, rays_bounding_box, wall_distance, Vec2,
+    WALL_NORMALS,
 };
 use crate::heading::{unit, wrap};
 use crate::world::CONTACT_TOL;
@@ -46,6 +47,9 @@ pub struct Ring {
     /// (`geometry::rays_bounding_box`): a body that never enters it is
     /// met by no front ray, whatever the heading.
     pub front_box: ((f64, f64), f64),
+    /// The box about one ray in its own frame (`geometry::ray_box`): the
+    /// predictor's per-ray gate ([`Ring::ray_box_entry`]).
+    ray_box: ((f64, f64), f64),
 }
 
 /// What one ray sees: the distance from the sensor to the first thing on
@@ -88,11 +92,27 @@ impl Ring {
             angles,
             dirs,
             front_box: rays_bounding_box(&front_dirs, s0, s1, body),
+            ray_box: ray_box(s0, s1, body),
             front,
             s0,
             s1,
             body,
         }
+    }
+
+    /// When a body moving as `q + w t` relative to the robot, in the
+    /// robot's heading frame (`rot^T` of the world's), enters the box about
+    /// ray `k` (`geometry::ray_box`): a lower bound on when it meets that
+    /// ray's capsule, for gating. The frame differs from the world's by the
+    /// rotation's rounding (~1e-16), which the box's margin (a relative
+    /// 1e-7 of the radius) far exceeds.
+    #[inline]
+    pub fn ray_box_entry(&self, k: usize, q: Vec2, w: Vec2) -> Option<f64> {
+        let d = self.dirs[k];
+        // Into the ray's frame: x along the ray, y along its normal.
+        let to_ray = |v: Vec2| Vec2::new(v.x * d.x + v.y * d.y, v.y * d.x - v.x * d.y);
+        let (along, half) = self.ray_box;
+        box_entry(to_ray(q), to_ray(w), along, half)
     }
 
     /// Ray `k`'s direction in the world, for a robot turned by `rot`
@@ -123,11 +143,18 @@ impl Ring {
     /// Distance along the ray of direction `u` (robot at `p`) to a body
     /// centred at `c`, if the ray meets it.
     pub fn ray_disc(&self, u: Vec2, p: Vec2, c: Vec2) -> Option<f64> {
+        self.ray_disc_at(u, p, c, c - p)
+    }
+
+    /// [`Ring::ray_disc`] with the centre's offset `d = c - p` given (a
+    /// reading tests each body against every ray).
+    #[inline]
+    fn ray_disc_at(&self, u: Vec2, p: Vec2, c: Vec2, d: Vec2) -> Option<f64> {
         // A centre off the ray's band (beyond a body radius of its line, or
         // of its extent along it) cannot meet it: two dot products spare the
         // distance's square root, with a margin far above rounding so no
         // answer changes.
-        let (d, band) = (c - p, self.body + CONTACT_TOL + 1e-9);
+        let band = self.body + CONTACT_TOL + 1e-9;
         let along = d.dot(&u);
         let off = d.dot(&Vec2::new(-u.y, u.x)).abs();
         if off > band || along < self.s0 - band || along > self.s1 + band {
@@ -194,6 +221,10 @@ impl Ring {
                 n_walls += 1;
             }
         }
+        if others.is_empty() && n_walls == 0 {
+            return hits;
+        }
+        let offsets: smallvec::SmallVec<[Vec2; 16]> = others.iter().map(|&(_, c)| c - p).collect();
         for k in 0..self.angles.len() {
             let u = self.dir(k, rot);
             let mut best: Option<Hit> = None;
@@ -218,8 +249,8 @@ impl Ring {
                     });
                 }
             };
-            for &(j, c) in others {
-                if let Some(d) = self.ray_disc(u, p, c) {
+            for (&(j, c), &d) in others.iter().zip(&offsets) {
+                if let Some(d) = self.ray_disc_at(u, p, c, d) {
                     offer(d, Some(j));
                 }
             }
@@ -228,7 +259,9 @@ impl Ring {
                     offer(d, None);
                 }
             }
-            hits.extend(best);
+            if let Some(hit) = best {
+                hits.push(hit);
+            }
         }
         hits
     }
@@ -276,6 +309,57 @@ mod tests {
         // The 10 sensors within 70 degrees: +-7.5 ... +-67.5.
         assert_eq!(r.front.len(), 10);
         assert!((r.reach() - 0.27).abs() < 1e-12);
+    }
+
+    /// The ring-frame gates hold what they gate, whatever the heading: on
+    /// random lines and on lines grazing a front ray's capsule (an end disc
+    /// or a side of its slab, to within 1e-12), a ray's capsule is met no
+    /// earlier than its box in the ring's frame, and that box no earlier
+    /// than the front box.
+    #[test]
+    fn ring_frame_boxes_hold_the_capsules() {
+        use crate::geometry::{box_entry, capsule_span};
+        use rand::{Rng, SeedableRng};
+        let r = ring();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(23);
+        let mut met = 0;
+        for k in 0..200_000 {
+            let rot = Rotation2::new(rng.random_range(-3.2..3.2));
+            let j = rng.random_range(0..r.front.len());
+            let u = r.dir(r.front[j], &rot);
+            let w = Vec2::new(rng.random_range(-0.6..0.6), rng.random_range(-0.6..0.6));
+            let q = if k % 2 == 0 {
+                Vec2::new(rng.random_range(-0.6..0.6), rng.random_range(-0.6..0.6))
+            } else {
+                let end = if rng.random_bool(0.5) { r.s0 } else { r.s1 };
+                let side = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
+                let dir = w.normalize();
+                let off =
+                    Vec2::new(-dir.y, dir.x) * side * (r.body + rng.random_range(-1e-12..1e-12));
+                let along = if k % 4 == 1 {
+                    0.0
+                } else {
+                    rng.random_range(0.0..1.0)
+                };
+                u * (end + along * (r.s1 - r.s0)) + off - w * rng.random_range(0.1..100.0)
+            };
+            let (s, e) = r.segment_along(u);
+            let Some(c) = capsule_span(q, w, s, e, r.body) else {
+                continue;
+            };
+            met += 1;
+            let (qr, wr) = (
+                rot.inverse_transform_vector(&q),
+                rot.inverse_transform_vector(&w),
+            );
+            let b = r.ray_box_entry(r.front[j], qr, wr);
+            let b = b.unwrap_or_else(|| panic!("ray box missed: q {q:?} w {w:?} u {u:?}"));
+            assert!(b <= c.start, "box {b} after capsule {c:?}");
+            let (along, half) = r.front_box;
+            let f = box_entry(qr, wr, along, half).expect("front box missed");
+            assert!(f <= b, "front box {f} after ray box {b}");
+        }
+        assert!(met > 10_000, "only {met} lines met a capsule");
     }
 
     #[test]

@@ -24,8 +24,8 @@
 use crate::config::SensingModel;
 use crate::event_queue::{Event, EventKey};
 use crate::geometry::{
-    all_in_disc_span, angle_span, below_span, box_span, capsule_span, disc_contact, disc_span,
-    entry_lower_bound, point_enters_disc, ray_box_span, ray_disc_half_width, ray_wall_half_width,
+    all_in_disc_span, angle_span, below_span, box_entry, capsule_span, disc_contact, disc_span,
+    entry_lower_bound, point_enters_disc, ray_disc_half_width, ray_wall_half_width,
     turning_all_in_disc_span, wall_contact, wall_distance, Span, Vec2, WALL_NORMALS,
 };
 use crate::grid::Member;
@@ -105,7 +105,7 @@ fn earliest(times: impl Iterator<Item = Option<f64>>) -> Option<f64> {
 /// meeting robot `b`'s body, positions and `a`'s heading taken at `t0`;
 /// `None` also when that comes after `limit` (the caller's best so far).
 ///
-/// A ray's capsule lies inside the box about it (`ray_box_span`, no square
+/// A ray's capsule lies inside the box about it (`geometry::ray_box`, no square
 /// root), and every front ray's box inside the ring's front box, so a pair
 /// whose front box is entered after `limit`, and then a ray whose box is
 /// entered after `limit` or after the earliest ray found so far, is
@@ -122,21 +122,28 @@ fn rays_meet_body(
     let q = b.pos(t0) - a.pos(t0);
     let w = b.v - a.v;
     let rot = a.rotation_at(t0);
+    // The boxes are gates, taken in the ring's frame: one rotation of the
+    // relative motion instead of one per ray, and no ray is turned into
+    // the world unless its capsule is asked.
+    let (qr, wr) = (
+        rot.inverse_transform_vector(&q),
+        rot.inverse_transform_vector(&w),
+    );
     let (along, half) = ring.front_box;
-    let front = box_span(q, w, rot * Vec2::x(), along, half)?;
-    if (t0 + front.start).max(cues.now) > limit {
+    let front = box_entry(qr, wr, along, half)?;
+    if (t0 + front).max(cues.now) > limit {
         return None;
     }
     let mut first = f64::INFINITY;
     for &k in &ring.front {
-        let u = ring.dir(k, &rot);
         // A cue is acted on at or after its span's start, and not before now.
-        let Some(lower) = ray_box_span(q, w, u, ring.s0, ring.s1, ring.body) else {
+        let Some(lower) = ring.ray_box_entry(k, qr, wr) else {
             continue;
         };
-        if (t0 + lower.start).max(cues.now) > first.min(limit) {
+        if (t0 + lower).max(cues.now) > first.min(limit) {
             continue;
         }
+        let u = ring.dir(k, &rot);
         let (s, e) = ring.segment_along(u);
         if let Some(t) = capsule_span(q, w, s, e, ring.body).and_then(|c| cues.when(t0, c)) {
             first = first.min(t);
@@ -169,7 +176,8 @@ fn sweep_meets_body(
 
 /// When robot `r`'s controller acts on its front rays meeting wall `w`:
 /// driving, the rays' reach toward the wall is fixed and the distance to it
-/// linear; turning, the rays sweep onto it.
+/// linear; turning, the rays sweep onto it. Driving, `None` also for a wall
+/// that cannot be met before `bound` (the caller's best so far).
 fn rays_meet_wall(
     ring: &Ring,
     cues: Cues,
@@ -177,6 +185,7 @@ fn rays_meet_wall(
     watch: Watch,
     (w, side): (usize, f64),
     until: f64,
+    bound: f64,
 ) -> Option<f64> {
     let n_in = Vec2::from(WALL_NORMALS[w]);
     let d = wall_distance(w, side, r.p);
@@ -187,6 +196,23 @@ fn rays_meet_wall(
             // robot is not closing on is never met (the query would say so).
             if d > ring.s1 && rate >= 0.0 {
                 return None;
+            }
+            // Closing from beyond `s1`, the reach is met no earlier than
+            // `s1` (widened by a relative 1e-9 over the reach's rounding) is:
+            // the division and the sum round monotonically, so this is a
+            // lower bound in floating point too, and a sampled controller
+            // acts at most a tick's slack before it. Such a wall spares
+            // the ten rays' reach below.
+            let far = ring.s1 * (1.0 + 1e-9);
+            if d > far && rate < 0.0 {
+                let slack = if cues.sampled {
+                    10.0 * crate::sim::TICK_SLACK * cues.period
+                } else {
+                    0.0
+                };
+                if r.t_ref + (far - d) / rate > bound + slack {
+                    return None;
+                }
             }
             let reach = ring.front_extent(&r.rotation_at(r.t_ref), -n_in);
             cues.when(r.t_ref, below_span(d, rate, reach)?)
@@ -296,19 +322,6 @@ impl Sim<'_> {
         let v = r.v;
         let cell = self.grid.robot_cell(i);
 
-        if self.cfg.sensing == SensingModel::Ir {
-            let mine = watch(r);
-            if mine != Watch::Off {
-                let cues = self.cues();
-                let until = turn_end(r);
-                for w in 0..4 {
-                    let wall = (w, self.world.side);
-                    if let Some(t) = rays_meet_wall(&self.ring, cues, r, mine, wall, until) {
-                        best.offer(t.max(now), Event::RayWall { wall: w }, w as u64);
-                    }
-                }
-            }
-        }
         if v != Vec2::zeros() {
             for w in 0..4 {
                 if let Some(dt) = wall_contact(w, self.world.side, self.world.robot_r, r.p, v) {
@@ -348,6 +361,22 @@ impl Sim<'_> {
                 r.trip_start + self.t2
             };
             best.offer(t2.max(now), Event::SearchTimeout, 0);
+        }
+        // The rays' walls after the timers, whose times bound them (see
+        // `rays_meet_wall`; the order of offers never decides a tie).
+        if self.cfg.sensing == SensingModel::Ir {
+            let mine = watch(r);
+            if mine != Watch::Off {
+                let cues = self.cues();
+                let until = turn_end(r);
+                for w in 0..4 {
+                    let wall = (w, self.world.side);
+                    let bound = best.bound();
+                    if let Some(t) = rays_meet_wall(&self.ring, cues, r, mine, wall, until, bound) {
+                        best.offer(t.max(now), Event::RayWall { wall: w }, w as u64);
+                    }
+                }
+            }
         }
         let ir = self.cfg.sensing == SensingModel::Ir;
         let cues = self.cues();
@@ -585,7 +614,9 @@ impl Sim<'_> {
     /// instant is drawn at [`Event::DECISION_RANK`] in slot order).
     fn first_undrawn_tick(&self, i: usize) -> u64 {
         let dt = self.cfg.control_period;
-        let mut k = ((self.now.t / dt).floor() as u64).saturating_sub(1);
+        // `as u64` floors whatever the sign (negatives, NaN: 0), with no
+        // library call.
+        let mut k = ((self.now.t / dt) as u64).saturating_sub(1);
         loop {
             let key = EventKey::at(self.cfg.tick_time(k), Event::DECISION_RANK, i);
             if key > self.now {
@@ -602,7 +633,7 @@ impl Sim<'_> {
     /// its tick comes (`Sim::try_decision`).
     fn next_decision(&mut self, i: usize) -> Option<u64> {
         let since = self.world.robots[i].since;
-        let mut k_t1 = ((since + self.t1) / self.cfg.control_period).floor() as u64;
+        let mut k_t1 = ((since + self.t1) / self.cfg.control_period) as u64;
         while self.cfg.tick_time(k_t1) - since <= self.t1 {
             k_t1 += 1;
         }
@@ -626,5 +657,45 @@ impl Sim<'_> {
         let tick = next_candidate(&mut self.world.streams[i].decision, from, until, p_bar);
         self.drawn[i] = Some(Drawn { since, p_bar, tick });
         tick
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::Config;
+    use nalgebra::Rotation2;
+    use rand::{Rng, SeedableRng};
+
+    /// The driving wall gate of `rays_meet_wall` bounds the rays' own
+    /// answer from below, in floating point: on 200,000 random approaches
+    /// from beyond the rays' reach (a third of them from just beyond it),
+    /// at any heading and time, `t_ref + (s1 (1 + 1e-9) - d) / rate` is at
+    /// most the time the query's span starts.
+    #[test]
+    fn the_wall_gate_is_a_lower_bound() {
+        let ring = Ring::new(&Config::default());
+        let far = ring.s1 * (1.0 + 1e-9);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        for k in 0..200_000 {
+            let w = rng.random_range(0..4);
+            let n_in = Vec2::from(WALL_NORMALS[w]);
+            let rot = Rotation2::new(rng.random_range(-4.0..4.0));
+            let d = if k % 3 == 0 {
+                far * (1.0 + rng.random_range(0.0..1e-12))
+            } else {
+                far + rng.random_range(0.0..50.0)
+            };
+            let rate = -rng.random_range(1e-9..0.5);
+            let t_ref = rng.random_range(0.0..5e3);
+            let reach = ring.front_extent(&rot, -n_in);
+            let Some(span) = below_span(d, rate, reach) else {
+                continue;
+            };
+            assert!(
+                t_ref + (far - d) / rate <= t_ref + span.start,
+                "{d} {rate} {reach}"
+            );
+        }
     }
 }

@@ -839,11 +839,42 @@ pub fn tick_index(t: f64, period: f64) -> f64 {
         // Beyond 2^52 ticks (or infinite): no tick structure left.
         return x;
     }
-    let k = x.round();
+    let k = round(x);
     if (x - k).abs() <= TICK_SLACK {
         k.max(0.0)
     } else {
-        x.ceil().max(0.0)
+        ceil(x).max(0.0)
+    }
+}
+
+/// `x`'s integer part and the rest, both exact, for `0 < x < 2^52`; else
+/// `None`. The build targets baseline x86-64, where `f64::round` and
+/// `f64::ceil` are library calls (no SSE4.1 rounding instruction), and tick
+/// arithmetic rounds at nearly every prediction; a truncating conversion
+/// is one instruction, and a double's fractional part is representable.
+#[inline]
+fn split(x: f64) -> Option<(f64, f64)> {
+    (x > 0.0 && x < 4.5e15).then(|| {
+        let whole = x as u64 as f64;
+        (whole, x - whole)
+    })
+}
+
+/// `x.round()`, bit for bit (halves away from zero).
+#[inline]
+pub(crate) fn round(x: f64) -> f64 {
+    match split(x) {
+        Some((whole, rest)) => whole + if rest >= 0.5 { 1.0 } else { 0.0 },
+        None => x.round(),
+    }
+}
+
+/// `x.ceil()`, bit for bit.
+#[inline]
+pub(crate) fn ceil(x: f64) -> f64 {
+    match split(x) {
+        Some((whole, rest)) => whole + if rest > 0.0 { 1.0 } else { 0.0 },
+        None => x.ceil(),
     }
 }
 
@@ -863,7 +894,7 @@ pub fn tick_after(t: f64, period: f64) -> f64 {
 /// tick at or after `t`: when a timer started at `t` ends under a sampled
 /// controller, which counts its waits in control steps.
 pub fn ticks_later(t: f64, duration: f64, period: f64) -> f64 {
-    let n = (duration / period).round().max(1.0);
+    let n = round(duration / period).max(1.0);
     (tick_index(t, period) + n) * period
 }
 
@@ -896,6 +927,47 @@ mod tests {
     use super::*;
     use crate::trace::NoTrace;
     use crate::PolicyKind;
+
+    /// The tick arithmetic's rounding agrees with the library's, bit for
+    /// bit, on halves, near-integers, tiny and huge values and the signs.
+    #[test]
+    fn rounding_agrees_with_the_library() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let mut xs = vec![
+            0.0,
+            -0.0,
+            0.5,
+            1.5,
+            2.5,
+            -0.5,
+            -1.5,
+            0.49999999999999994,
+            1e-300,
+            4.4e15,
+            4.5e15,
+            4.6e15,
+            1e300,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            f64::MIN_POSITIVE,
+        ];
+        for _ in 0..200_000 {
+            let k = rng.random_range(0..1_000_000u64) as f64;
+            let x = match rng.random_range(0..4) {
+                0 => k + 0.5,
+                1 => (k + 0.5) * (1.0 + rng.random_range(-4..=4) as f64 * f64::EPSILON),
+                2 => k * 0.1 + rng.random_range(-1e-6..1e-6),
+                _ => rng.random::<f64>() * 10f64.powi(rng.random_range(-20..16)),
+            };
+            xs.extend([x, -x, k, k * 0.1]);
+        }
+        for x in xs {
+            assert_eq!(round(x).to_bits(), x.round().to_bits(), "round {x}");
+            assert_eq!(ceil(x).to_bits(), x.ceil().to_bits(), "ceil {x}");
+        }
+    }
 
     /// A box set while F stands above F_d + width must bound P_f by exactly
     /// 0 (no candidates at all): eq. 8 is 0 for S <= 0 but jumps to
