@@ -312,8 +312,11 @@ struct Races {
     winner_at_start: u64,
     winner_lead_s: f64,
     loser_capture_s: f64,
-    /// Losses whose winner's capture began within 1 s of the loser's.
+    /// Losses whose winner's capture began within 1 s of the loser's; and
+    /// those where both began at their trip's start, in the same tick
+    /// (the model's same-tick races, `competition`).
     close: u64,
+    same_tick: u64,
 }
 
 impl Races {
@@ -328,6 +331,7 @@ impl Races {
         self.winner_lead_s += o.winner_lead_s;
         self.loser_capture_s += o.loser_capture_s;
         self.close += o.close;
+        self.same_tick += o.same_tick;
     }
 }
 
@@ -589,6 +593,7 @@ impl LegSink {
             r.winner_lead_s += l.t - w.t;
             r.loser_capture_s += t - l.t;
             r.close += u64::from((l.t - w.t).abs() < 1.0);
+            r.same_tick += u64::from(l.at_start && w.at_start && (l.t - w.t).abs() < 1e-6);
         }
     }
 
@@ -821,6 +826,13 @@ fn report(cfg: &Config, args: &LegsArgs, t: &Tally, rates: &model::solver::Rates
         100.0 * rates.in_view_share,
         100.0 * rates.in_view_lost,
         100.0 * rates.roaming_lost
+    );
+    out += &format!(
+        "same-tick races (both captures began at their trips' start, in one tick): kernel {} losses ({:.3} per trip); model: {:.3} of the in-view captures of departures from the rim lost, two robots leaving with an item in view make for the same one with chance {:.3}\n",
+        r.same_tick,
+        r.same_tick as f64 / trips,
+        rates.same_tick_lost,
+        rates.same_target
     );
     out += &format!(
         "model: sighting rate {:.4}/s over the first minute out, {:.4}/s on the second leg (after the first wall), {:.4}/s roaming past it (uniform items)\n",

@@ -290,7 +290,13 @@ fn search_plan(
 /// `exit` ticks later: its steps by age. Whether an item is in view at
 /// once (trips from the rim only) comes from its own stream, so that the
 /// searches' draws are those they would be without it.
-fn trip_plan(setup: &Setup, start: Start, exit: usize, rng: &mut Streams) -> Vec<(usize, Step)> {
+fn trip_plan(
+    setup: &Setup,
+    start: Start,
+    exit: usize,
+    rivals: usize,
+    rng: &mut Streams,
+) -> Vec<(usize, Step)> {
     let legs = &setup.legs;
     let u: f64 = rng.trips.random();
     let seen = match start {
@@ -310,6 +316,8 @@ fn trip_plan(setup: &Setup, start: Start, exit: usize, rng: &mut Streams) -> Vec
     // where it stood (`TripKernels::new`); else it searches from there.
     let mut plan = Vec::with_capacity(3);
     let mut at = 0;
+    // The first look races the robots that left the rim in its tick.
+    let mut same_tick = rivals;
     loop {
         let home = if rng.on_leg.random::<f64>() < legs.in_view_own_gap {
             Step::AtOwnGap
@@ -317,12 +325,20 @@ fn trip_plan(setup: &Setup, start: Start, exit: usize, rng: &mut Streams) -> Vec
             Step::AtRim
         };
         plan.push((at, Step::To(State::Capture)));
-        if !(o.contest.lost > 0.0 && draws.contests.random::<f64>() < o.contest.lost) {
+        let win = legs.same_tick_win(std::mem::take(&mut same_tick));
+        let beaten = win < 1.0 && draws.contests.random::<f64>() >= win;
+        let lost =
+            beaten || o.contest.lost > 0.0 && draws.contests.random::<f64>() < o.contest.lost;
+        if !lost {
             plan.push((at + o.capture, Step::To(State::Delivery)));
             plan.push((at + o.capture + o.delivery, home));
             return plan;
         }
-        at += o.lost_after;
+        at += if beaten {
+            legs.same_tick_loss_after(o.capture)
+        } else {
+            o.lost_after
+        };
         plan.push((at, Step::To(State::Search)));
         if at <= legs.timeout {
             if let Some(next) = setup.look(&mut rng.in_view) {
@@ -391,6 +407,7 @@ pub fn run(cfg: &Config, policy: PolicyKind, setup: &Setup, stride: usize, seed:
     let (mut avoidances, mut unreported, mut m_window) = (0u64, 0.0f64, 0.0f64);
     let (mut credited, mut deviation) = (0u64, 0.0);
     let mut last_departures = (0usize, 0usize);
+    let mut leaving: Vec<(usize, Start)> = Vec::new();
 
     for k in 1..=steps {
         exiting -= exits_ending[k];
@@ -499,6 +516,7 @@ pub fn run(cfg: &Config, policy: PolicyKind, setup: &Setup, stride: usize, seed:
         // Decisions at t_k, robot by robot, as in the kernel.
         let s = stimulus(cfg.desired_food, food);
         let mut departures = (0usize, 0usize);
+        leaving.clear();
         if s > 0.0 && food <= cfg.buffer_food {
             for (i, r) in robots.iter_mut().enumerate() {
                 if r.state != State::Wait || k < r.eligible {
@@ -523,6 +541,16 @@ pub fn run(cfg: &Config, policy: PolicyKind, setup: &Setup, stride: usize, seed:
                     departures.0 += 1;
                     Start::Rim
                 };
+                counts[State::Wait.index()] -= 1;
+                counts[State::Search.index()] += 1;
+                r.state = State::Search;
+                r.first_trip = false;
+                leaving.push((i, start));
+            }
+            // The robots that left the rim in this tick race one another
+            // for the items nearest in view of several (`competition`).
+            let rivals = departures.0.saturating_sub(1);
+            for &(i, start) in &leaving {
                 let exit = match start {
                     Start::Rim => exit_rim.sample(&mut rng.trips),
                     Start::Lattice => exit_start.sample(&mut rng.trips),
@@ -531,11 +559,7 @@ pub fn run(cfg: &Config, policy: PolicyKind, setup: &Setup, stride: usize, seed:
                     exiting += 1;
                     exits_ending[(k + exit + 1).min(horizon)] += 1;
                 }
-                let plan = trip_plan(setup, start, exit, &mut rng);
-                counts[State::Wait.index()] -= 1;
-                counts[State::Search.index()] += 1;
-                r.state = State::Search;
-                r.first_trip = false;
+                let plan = trip_plan(setup, start, exit, rivals, &mut rng);
                 // The robots it held at the rim go in next tick.
                 trapped.retain(|t| {
                     let held = t.beside.contains(&i);
@@ -595,7 +619,10 @@ mod tests {
         // rim (a world dense enough that captures are lost), the share
         // delivered and the losses per trip (captures that go back to
         // Search; one given up at T2 is not a loss) agree with
-        // `TripKernels` within four standard errors.
+        // `TripKernels` within four standard errors. With 6 robots leaving
+        // in the same tick, the kernels are the equations' mixture: won
+        // (`TripLegs::same_tick_win`) and lost at once
+        // (`TripKernels::lost_in_same_tick`).
         let cfg = Config {
             n_robots: 25,
             arena_side: 3.0,
@@ -604,41 +631,49 @@ mod tests {
         let sol = solve(&cfg, PolicyKind::Rtsm, Options::default());
         let setup = Setup::new(&cfg, sol.feedback, sol.encounters.clone(), true);
         let kernels = crate::trip::TripKernels::new(&setup.legs, Start::Rim);
+        let lost_at_once = crate::trip::TripKernels::lost_in_same_tick(&setup.legs);
         assert!(kernels.losses > 0.02, "{}", kernels.losses);
-        let mut rng = Streams::new(3);
-        let n = 40_000;
-        let (mut delivered, mut losses, mut sq) = (0usize, 0usize, 0.0);
-        for _ in 0..n {
-            let exit = setup.exit_rim.sample(&mut rng.trips);
-            let plan = trip_plan(&setup, Start::Rim, exit, &mut rng);
-            let lost = plan
-                .windows(2)
-                .filter(|w| {
-                    matches!(w[0].1, Step::To(State::Capture))
-                        && matches!(w[1].1, Step::To(State::Search))
-                })
-                .count();
-            losses += lost;
-            sq += (lost * lost) as f64;
-            delivered += usize::from(
-                plan.iter()
-                    .any(|s| matches!(s.1, Step::To(State::Delivery))),
+        for rivals in [0, 6] {
+            let win = setup.legs.same_tick_win(rivals);
+            if rivals > 0 {
+                assert!(win < 0.95, "same-tick races must matter here: {win}");
+            }
+            let mix = |a: f64, b: f64| win * a + (1.0 - win) * b;
+            let p = mix(kernels.success(), lost_at_once.success());
+            let expected_losses = mix(kernels.losses, lost_at_once.losses);
+            let mut rng = Streams::new(3);
+            let n = 40_000;
+            let (mut delivered, mut losses, mut sq) = (0usize, 0usize, 0.0);
+            for _ in 0..n {
+                let exit = setup.exit_rim.sample(&mut rng.trips);
+                let plan = trip_plan(&setup, Start::Rim, exit, rivals, &mut rng);
+                let lost = plan
+                    .windows(2)
+                    .filter(|w| {
+                        matches!(w[0].1, Step::To(State::Capture))
+                            && matches!(w[1].1, Step::To(State::Search))
+                    })
+                    .count();
+                losses += lost;
+                sq += (lost * lost) as f64;
+                delivered += usize::from(
+                    plan.iter()
+                        .any(|s| matches!(s.1, Step::To(State::Delivery))),
+                );
+            }
+            let share = delivered as f64 / n as f64;
+            let se = (p * (1.0 - p) / n as f64).sqrt();
+            assert!(
+                (share - p).abs() < 4.0 * se,
+                "{rivals} rivals: delivered {share} against {p} (se {se})"
+            );
+            let mean = losses as f64 / n as f64;
+            let se = ((sq / n as f64 - mean * mean) / n as f64).sqrt();
+            assert!(
+                (mean - expected_losses).abs() < 4.0 * se,
+                "{rivals} rivals: losses {mean} against {expected_losses} (se {se})"
             );
         }
-        let p = kernels.success();
-        let share = delivered as f64 / n as f64;
-        let se = (p * (1.0 - p) / n as f64).sqrt();
-        assert!(
-            (share - p).abs() < 4.0 * se,
-            "delivered {share} against {p} (se {se})"
-        );
-        let mean = losses as f64 / n as f64;
-        let se = ((sq / n as f64 - mean * mean) / n as f64).sqrt();
-        assert!(
-            (mean - kernels.losses).abs() < 4.0 * se,
-            "losses {mean} against {} (se {se})",
-            kernels.losses
-        );
     }
 
     #[test]

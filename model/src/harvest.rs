@@ -74,7 +74,7 @@ impl OutwardLeg {
 
 /// Half the side of the robot-centre square `[r, L - r]^2`, where items
 /// lie, about the nest centre.
-fn square_half(cfg: &Config) -> f64 {
+pub(crate) fn square_half(cfg: &Config) -> f64 {
     0.5 * cfg.arena_side - cfg.robot_radius
 }
 

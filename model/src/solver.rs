@@ -102,6 +102,13 @@ pub struct Rates {
     pub in_view_share: f64,
     pub in_view_lost: f64,
     pub roaming_lost: f64,
+    /// The chance that two robots leaving the rim in one tick, both with
+    /// an item in view, make for the same one; and the chance that a
+    /// departure from the rim with an item in view loses it to a robot
+    /// that left in its tick, averaged over the mission's departures
+    /// (`competition`).
+    pub same_target: f64,
+    pub same_tick_lost: f64,
     /// Mean trip, departure to Wait (s), the hold of the trapped at the
     /// rim included (at the steady state).
     pub mean_trip_s: f64,
@@ -315,6 +322,10 @@ fn integrate(
     let legs = TripLegs::new(cfg, laws, enc, fb);
     let from_rim = TripKernels::new(&legs, Start::Rim);
     let from_start = TripKernels::new(&legs, Start::Lattice);
+    // Robots that leave the rim in one tick race from the same start for
+    // the items nearest in view of several of them (`competition`).
+    let same_tick = legs.same_target() * legs.in_view.chance();
+    let lost_in_tick = TripKernels::lost_in_same_tick(&legs);
 
     let classes = match policy {
         PolicyKind::Artm => Classes::artm(cfg.n_min, cfg.n_max, &cfg.artm),
@@ -339,7 +350,7 @@ fn integrate(
     };
 
     // What departures so far imply for every later tick.
-    let horizon = steps + from_rim.len().max(from_start.len()) + 1;
+    let horizon = steps + from_rim.len().max(from_start.len()).max(lost_in_tick.len()) + 1;
     let mut future = Future::<CHANNELS>::new(horizon);
     let outputs = steps / stride;
     let mut trip_occupancy: [Vec<f64>; 6] = Default::default();
@@ -386,6 +397,8 @@ fn integrate(
                 .sum::<f64>()
                 / legs.in_view.chance().max(1e-12),
             roaming_lost: legs.roaming_contest.0.lost,
+            same_target: legs.same_target(),
+            same_tick_lost: 0.0,
             mean_trip_s: from_rim.mean_length() * dt,
             item_drain_s: 0.0,
             exit_rim_s: legs.exit_rim.mean() * dt,
@@ -397,6 +410,9 @@ fn integrate(
     };
 
     let (mobile_rim, mobile_start) = (packed(&from_rim), packed(&from_start));
+    let mobile_lost = packed(&lost_in_tick);
+    // Departures from the rim, and their expected same-tick losses.
+    let (mut rim_departures, mut lost_in_ticks) = (0.0, 0.0);
     let mut food = cfg.initial_food;
     let mut n_wait = n_total;
     let mut last = Departures::default();
@@ -522,6 +538,7 @@ fn integrate(
             Vec::new()
         };
         let mut now = Departures::default();
+        let pool_before: f64 = pool.old.iter().sum();
         if !stimuli.is_empty() {
             let rtsm_theta = rtsm_theta_real(n_total, n_wait, cfg.arena_side, m_window);
             let first_trip_open = k > t1;
@@ -553,8 +570,16 @@ fn integrate(
             }
         }
         n_wait -= now.rim + now.start;
+        // A robot that leaves the rim has pool - 1 others beside it, of
+        // which (D - p) leave with it in expectation (D = now.rim, p = D /
+        // pool its own chance); each makes for its item with `same_tick`.
+        let rivals = now.rim * (1.0 - 1.0 / pool_before.max(1.0));
+        let win = crate::competition::same_tick_win_poisson(rivals * same_tick);
+        rim_departures += now.rim;
+        lost_in_ticks += now.rim * (1.0 - win);
         for (kernels, moving, w) in [
-            (&from_rim, &mobile_rim, now.rim),
+            (&from_rim, &mobile_rim, now.rim * win),
+            (&lost_in_tick, &mobile_lost, now.rim * (1.0 - win)),
             (&from_start, &mobile_start, now.start),
         ] {
             if w == 0.0 {
@@ -607,6 +632,7 @@ fn integrate(
         sol.occupancy[s.index()] = trip_occupancy[s.index()][1..=outputs].to_vec();
     }
     sol.v_f = deviation / steps as f64;
+    sol.rates.same_tick_lost = lost_in_ticks / rim_departures.max(1e-12);
     sol.m_v_final = avoidances / n_total;
 
     // From one run's course to the ensemble's mean (`dephase`).

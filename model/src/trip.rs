@@ -8,7 +8,7 @@
 //! law), deposit (`deposit_time`), back in Wait; or, at T2, return empty
 //! (`homing` law) to Wait.
 
-use crate::competition::Contest;
+use crate::competition::{Contest, ViewField};
 use crate::encounter::{reflection_turn_s, side_step_cycle, Encounters};
 use crate::geometry::{arrival_depth, TickPmf, TravelLaws};
 use crate::harvest::{InView, Layout, Outcome, SearchHazard};
@@ -43,6 +43,15 @@ pub struct TripLegs {
     /// (`competition`).
     pub contests: Vec<(Contest, usize)>,
     pub roaming_contest: (Contest, usize),
+    /// The items two robots standing on the rim can see, and from them
+    /// (sampled once, when first asked: the steady state's iterations never
+    /// ask) the chance that two robots leaving the rim in one tick, each
+    /// with an item in view, make for the same one
+    /// (`competition::ViewField`); and the in-view captures' lengths
+    /// ((ticks, chance)) that a same-tick race's loss time is read from.
+    pub view_field: ViewField,
+    same_target: std::sync::OnceLock<f64>,
+    pub in_view_captures: Vec<(usize, f64)>,
     pub delivery: TickPmf,
     pub deposit: usize,
     /// Searchers whose T2 ends inside the nest: they are in at once and
@@ -326,6 +335,18 @@ impl TripLegs {
             }
         };
         in_view.outcomes = delay_captures(&in_view.outcomes, &held, dt);
+        let view_field = if in_view.chance() > 0.0 {
+            ViewField::new(cfg, cfg.nest_radius - arrival_depth(cfg), |d| {
+                layout.density(d)
+            })
+        } else {
+            ViewField::default()
+        };
+        let mut by_length = std::collections::BTreeMap::<usize, f64>::new();
+        for o in &in_view.outcomes {
+            *by_length.entry(o.capture).or_default() += o.p;
+        }
+        let in_view_captures = by_length.into_iter().collect();
         let search = SearchHazard::with_layout(cfg, laws, &layout);
         let own_gap = own_gap_by_tick(cfg, laws, enc, fb.standing, &search);
         let capture_s = crate::harvest::capture_s(cfg);
@@ -346,6 +367,9 @@ impl TripLegs {
             capture: ticks(capture_s),
             contests,
             roaming_contest,
+            view_field,
+            same_target: std::sync::OnceLock::new(),
+            in_view_captures,
             delivery: laws.delivery.delayed(arrival_delay, dt),
             deposit: ticks(cfg.deposit_time),
             homing_inside: laws.homing.p[0],
@@ -372,6 +396,31 @@ impl TripLegs {
             .get(tau.saturating_sub(1))
             .copied()
             .unwrap_or(0.0)
+    }
+
+    /// The chance that a robot leaving the rim with an item in view wins
+    /// the race with `rivals` robots that left in its tick
+    /// (`competition::same_tick_win`): each has an item in view, and the
+    /// same one, with chance `in_view.chance() x same_target()`.
+    pub fn same_tick_win(&self, rivals: usize) -> f64 {
+        // Alone in its tick there is no race: q is not sampled.
+        if rivals == 0 {
+            return 1.0;
+        }
+        crate::competition::same_tick_win(rivals, self.in_view.chance() * self.same_target())
+    }
+
+    /// `ViewField::same_target` of the trip's view field.
+    pub fn same_target(&self) -> f64 {
+        *self
+            .same_target
+            .get_or_init(|| self.view_field.same_target())
+    }
+
+    /// The ticks into its capture at which a capture of `capture` ticks
+    /// loses a same-tick race (`competition::same_tick_loss_after`).
+    pub fn same_tick_loss_after(&self, capture: usize) -> usize {
+        crate::competition::same_tick_loss_after(capture, &self.in_view_captures)
     }
 
     /// The race of a capture begun by a sighting in tick `tau >= 1` out,
@@ -464,6 +513,20 @@ impl TripKernels {
     }
 
     pub fn new(legs: &TripLegs, start: Start) -> Self {
+        Self::build(legs, start, false)
+    }
+
+    /// The trips from the rim whose first look loses a same-tick race:
+    /// the ones with an item in view lose it to a robot that left in their
+    /// tick (`TripLegs::same_tick_loss_after` ticks in) and look again from
+    /// there; the others are `new`'s. The rate equations mix the two by
+    /// each tick's chance of winning (docs/model.md §13.2, "Same-tick
+    /// races").
+    pub fn lost_in_same_tick(legs: &TripLegs) -> Self {
+        Self::build(legs, Start::Rim, true)
+    }
+
+    fn build(legs: &TripLegs, start: Start, first_look_lost: bool) -> Self {
         let exit = legs.exit(start);
         // Trips from the rim with an item in view skip the search; the rest
         // search as below (their share `searchers`).
@@ -535,7 +598,15 @@ impl TripKernels {
                 .filter(|(_, x)| *x > 0.0)
                 .collect()
         };
+        // The first look of a same-tick loser: lost, whatever its race.
+        let mut lose_first = vec![0.0; len];
+        if first_look_lost {
+            for o in &in_view.outcomes {
+                lose_first[legs.same_tick_loss_after(o.capture)] += o.p;
+            }
+        }
         let (grab_at, home_at, lose_at) = (support(&grab_at), support(&home_at), support(&lose_at));
+        let lose_first = support(&lose_first);
         let mut looking = vec![0.0; len];
         looking[0] = 1.0;
         let mut losses = 0.0;
@@ -552,13 +623,19 @@ impl TripKernels {
                 starts[a] += m * (1.0 - chance);
             }
             capture_in[a] += m * chance;
-            for &(d, x) in &grab_at {
+            let lost_at_once = first_look_lost && a == 0;
+            let (grab_at, home_at, lose_at): (&[_], &[_], &[_]) = if lost_at_once {
+                (&[], &[], &lose_first)
+            } else {
+                (&grab_at, &home_at, &lose_at)
+            };
+            for &(d, x) in grab_at {
                 grabbed_at_once[a + d] += m * x;
             }
-            for &(d, x) in &home_at {
+            for &(d, x) in home_at {
                 home_at_once[a + d] += m * x;
             }
-            for &(d, x) in &lose_at {
+            for &(d, x) in lose_at {
                 leave_lost[a + d] += m * x;
                 looking[a + d] += m * x;
                 losses += m * x;
@@ -734,6 +811,9 @@ mod tests {
             capture: 2,
             contests: Vec::new(),
             roaming_contest: (Contest::default(), 1),
+            view_field: ViewField::default(),
+            same_target: std::sync::OnceLock::new(),
+            in_view_captures: Vec::new(),
             delivery,
             deposit: 10,
             homing_inside: 0.0,
