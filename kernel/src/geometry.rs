@@ -279,6 +279,28 @@ pub fn box_entry(q: Vec2, w: Vec2, (lo, hi): (f64, f64), half: f64) -> Option<f6
     (start <= end).then_some(start)
 }
 
+/// Whether the segment from `a` to `b` meets the box `{x in [lo, hi], |y|
+/// <= half}` (closed): [`box_entry`]`(a, b - a, ..)` at most 1, asked
+/// without dividing. A separating-axis test: the box's two axes (the
+/// segment's extent on each) and the segment's normal (the box's extent
+/// on it), which for two convex shapes in the plane are all the axes
+/// there are.
+#[inline]
+pub fn segment_meets_box(a: Vec2, b: Vec2, (lo, hi): (f64, f64), half: f64) -> bool {
+    let sorted = |x: f64, y: f64| if x < y { (x, y) } else { (y, x) };
+    let (x0, x1) = sorted(a.x, b.x);
+    let (y0, y1) = sorted(a.y, b.y);
+    if x1 < lo || x0 > hi || y1 < -half || y0 > half {
+        return false;
+    }
+    // The box's centre (c, 0) and half-extents (hx, half) on the normal
+    // (-d.y, d.x), against the segment's one point there.
+    let d = b - a;
+    let (c, hx) = ((lo + hi) * 0.5, (hi - lo) * 0.5);
+    let gap = d.x * a.y + d.y * (c - a.x);
+    gap.abs() <= hx * d.y.abs() + half * d.x.abs()
+}
+
 /// When a point moving as `q + w t` is inside the box `{x : x.u in [lo, hi],
 /// |x.n| <= half}` (`u` a unit vector, `n` its normal): a square-root-free
 /// bound for whatever lies inside the box.
@@ -615,6 +637,54 @@ mod tests {
             met += usize::from(want.is_some());
         }
         assert!(met > 10_000, "only {met} lines met the box");
+    }
+
+    /// `segment_meets_box` says what `box_entry` says of the same window:
+    /// the segment from `a` to `b` meets the box exactly when the point
+    /// moving as `a + (b - a) t` enters it by t = 1. On random segments
+    /// and on segments passing within 1e-6 of the box's corners or ending
+    /// there; only grazing segments and entries within 1e-9 of the
+    /// window's end (rounding's to decide) are left out.
+    #[test]
+    fn segment_meets_box_is_box_entry_by_the_window_end() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(24);
+        let (along, half) = ray_box(0.085, 0.185, 0.085);
+        let (mut met, mut missed) = (0, 0);
+        for k in 0..200_000 {
+            let a = Vec2::new(rng.random_range(-0.6..0.6), rng.random_range(-0.6..0.6));
+            let b = match k % 4 {
+                0 => Vec2::new(rng.random_range(-0.6..0.6), rng.random_range(-0.6..0.6)),
+                1 => a,
+                _ => {
+                    let x = if rng.random_bool(0.5) {
+                        along.0
+                    } else {
+                        along.1
+                    };
+                    let y = if rng.random_bool(0.5) { half } else { -half };
+                    let off =
+                        Vec2::new(rng.random_range(-1e-6..1e-6), rng.random_range(-1e-6..1e-6));
+                    // By the corner, or on past it by up to its own length.
+                    a + (Vec2::new(x, y) + off - a) * rng.random_range(0.999..2.0)
+                }
+            };
+            let want = box_entry(a, b - a, along, half);
+            let got = segment_meets_box(a, b, along, half);
+            // Grazing lines (in the box for under 1e-9) and entries at the
+            // window's end are rounding's to decide.
+            let span = box_span(a, b - a, Vec2::x(), along, half);
+            if span.is_some_and(|s| s.end - s.start < 1e-9 || (s.start - 1.0).abs() < 1e-9) {
+                continue;
+            }
+            assert_eq!(got, want.is_some_and(|t| t <= 1.0), "a {a:?} b {b:?}");
+            met += usize::from(got);
+            missed += usize::from(!got);
+        }
+        assert!(
+            met > 10_000 && missed > 10_000,
+            "{met} met, {missed} missed"
+        );
     }
 
     /// The ring's front box holds every front ray's box, whatever the

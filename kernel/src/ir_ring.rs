@@ -19,8 +19,8 @@
 
 use crate::config::Config;
 use crate::geometry::{
-    box_entry, point_segment_distance, ray_box, rays_bounding_box, wall_distance, Vec2,
-    WALL_NORMALS,
+    box_entry, point_segment_distance, ray_box, rays_bounding_box, segment_meets_box,
+    wall_distance, Vec2, WALL_NORMALS,
 };
 use crate::heading::{unit, wrap};
 use crate::world::CONTACT_TOL;
@@ -113,6 +113,18 @@ impl Ring {
         let to_ray = |v: Vec2| Vec2::new(v.x * d.x + v.y * d.y, v.y * d.x - v.x * d.y);
         let (along, half) = self.ray_box;
         box_entry(to_ray(q), to_ray(w), along, half)
+    }
+
+    /// Whether a body moving from `from` to `to` relative to the robot, in
+    /// its heading frame, enters the box about ray `k` on the way: the
+    /// gate of [`Ring::ray_box_entry`] over a finite window, without its
+    /// divisions (`geometry::segment_meets_box`).
+    #[inline]
+    pub fn ray_box_met(&self, k: usize, from: Vec2, to: Vec2) -> bool {
+        let d = self.dirs[k];
+        let to_ray = |v: Vec2| Vec2::new(v.x * d.x + v.y * d.y, v.y * d.x - v.x * d.y);
+        let (along, half) = self.ray_box;
+        segment_meets_box(to_ray(from), to_ray(to), along, half)
     }
 
     /// Ray `k`'s direction in the world, for a robot turned by `rot`
@@ -314,8 +326,9 @@ mod tests {
     /// The ring-frame gates hold what they gate, whatever the heading: on
     /// random lines and on lines grazing a front ray's capsule (an end disc
     /// or a side of its slab, to within 1e-12), a ray's capsule is met no
-    /// earlier than its box in the ring's frame, and that box no earlier
-    /// than the front box.
+    /// earlier than its box in the ring's frame (entered, too, by the path
+    /// up to the capsule's entry), and that box no earlier than the front
+    /// box.
     #[test]
     fn ring_frame_boxes_hold_the_capsules() {
         use crate::geometry::{box_entry, capsule_span};
@@ -355,6 +368,13 @@ mod tests {
             let b = r.ray_box_entry(r.front[j], qr, wr);
             let b = b.unwrap_or_else(|| panic!("ray box missed: q {q:?} w {w:?} u {u:?}"));
             assert!(b <= c.start, "box {b} after capsule {c:?}");
+            // The same gate over the window up to the capsule's entry, as
+            // the predictor widens it.
+            let to = qr + wr * (c.start.max(0.0) * (1.0 + 1e-9));
+            assert!(
+                r.ray_box_met(r.front[j], qr, to),
+                "segment gate missed {c:?}"
+            );
             let (along, half) = r.front_box;
             let f = box_entry(qr, wr, along, half).expect("front box missed");
             assert!(f <= b, "front box {f} after ray box {b}");

@@ -134,18 +134,31 @@ fn rays_meet_body(
     if (t0 + front).max(cues.now) > limit {
         return None;
     }
+    // A cue is acted on at or after its span's start, and not before now,
+    // so a ray matters only if the body enters its box by `first.min(limit)`:
+    // while that is finite, only if the relative path up to then, a
+    // segment (`path_to`), meets the box.
+    let path_to = |bound: f64| {
+        // Widened by a relative 1e-9: the box's margin covers what is left.
+        let dt = (bound - t0).max(0.0) * (1.0 + 1e-9);
+        dt.is_finite().then(|| qr + wr * dt)
+    };
     let mut first = f64::INFINITY;
+    let mut end = path_to(limit);
     for &k in &ring.front {
-        // A cue is acted on at or after its span's start, and not before now.
-        let Some(lower) = ring.ray_box_entry(k, qr, wr) else {
-            continue;
+        let met = match end {
+            Some(to) => ring.ray_box_met(k, qr, to),
+            None => ring.ray_box_entry(k, qr, wr).is_some(),
         };
-        if (t0 + lower).max(cues.now) > first.min(limit) {
+        if !met {
             continue;
         }
         let u = ring.dir(k, &rot);
         let (s, e) = ring.segment_along(u);
         if let Some(t) = capsule_span(q, w, s, e, ring.body).and_then(|c| cues.when(t0, c)) {
+            if t < first.min(limit) {
+                end = path_to(t);
+            }
             first = first.min(t);
         }
     }
