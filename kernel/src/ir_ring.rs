@@ -122,9 +122,16 @@ impl Ring {
     #[inline]
     pub fn ray_box_met(&self, k: usize, from: Vec2, to: Vec2) -> bool {
         let d = self.dirs[k];
-        let to_ray = |v: Vec2| Vec2::new(v.x * d.x + v.y * d.y, v.y * d.x - v.x * d.y);
         let (along, half) = self.ray_box;
-        segment_meets_box(to_ray(from), to_ray(to), along, half)
+        // Across the ray first: most rays of a pair are passed wide of,
+        // and that needs only the normal's two products.
+        let across = |v: Vec2| v.y * d.x - v.x * d.y;
+        let (a, b) = (across(from), across(to));
+        if a > half && b > half || a < -half && b < -half {
+            return false;
+        }
+        let on = |v: Vec2| v.x * d.x + v.y * d.y;
+        segment_meets_box(Vec2::new(on(from), a), Vec2::new(on(to), b), along, half)
     }
 
     /// Ray `k`'s direction in the world, for a robot turned by `rot`

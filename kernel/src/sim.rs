@@ -58,8 +58,12 @@ const ABOVE_FD_MARGIN: f64 = 1e-9;
 /// robots near 1,950 (docs/perf.md, docs/model.md section 6).
 pub const GRID_TARGET_CELL: f64 = 0.35;
 /// Below this many robots the grid has one cell: a scan of a few robots
-/// costs less than the cell-crossing events a finer grid adds.
-pub const GRID_MIN_ROBOTS: usize = 64;
+/// costs less than the cell-crossing events a finer grid adds. Measured
+/// (cachegrind, instructions per event of `bench-point`, one cell against
+/// 0.35 m cells, after round 8's cheaper cells): 5 robots 5,370 / 5,635, 8
+/// robots 5,701 / 5,698, 10 robots 5,485 / 5,303, 15 robots 5,983 / 5,342,
+/// 30 robots 8,466 / 5,451 (docs/perf.md, round 9; it was 64 before).
+pub const GRID_MIN_ROBOTS: usize = 10;
 
 /// How the spatial index is laid out. It never changes what a run
 /// computes (tested: identical traces for any choice), only its speed.

@@ -100,12 +100,30 @@ fn traces_do_not_depend_on_the_grid_at_any_camera_range() {
     }
 }
 
-/// Random worlds of 64-203 robots (arena side, nest, camera 0.15-1 m, food
+/// The paper's own worlds (15 robots: 11 x 11 cells of 0.36 m in the 4 m
+/// arena, 8 x 8 of 0.375 m in the 3 m one, since `GRID_MIN_ROBOTS` is 10),
+/// the whole 1200 s mission, every policy: the same with one cell.
+#[test]
+fn the_paper_worlds_do_not_depend_on_the_grid() {
+    for (name, cells) in [("paper-L4.json", 11), ("paper-L3.json", 8)] {
+        let cfg = swarm_tests::fixture(name);
+        for policy in PolicyKind::ALL {
+            let (one, _, _) = trace(&cfg, policy, 1, GridChoice::Cells(1), true);
+            let (auto, crossings, k) = trace(&cfg, policy, 1, GridChoice::Auto, true);
+            assert_eq!(k, cells, "{name} {policy}");
+            assert!(crossings > 500, "{name} {policy}: {crossings} crossings");
+            assert!(one == auto, "{name} {policy}: traces differ with the grid");
+        }
+    }
+}
+
+/// Random worlds of 10-203 robots (arena side, nest, camera 0.15-1 m, food
 /// count and policy drawn from `k`), 200 s each, one cell against the
 /// automatic grid. Before a drawn decision candidate was kept until its
-/// tick, 23 of these 400 differed: a waiting robot re-predicted for a
-/// stale pair event in its slot drew afresh, and which slot holds a pair
-/// event depends on the cell crossings (docs/model.md section 6).
+/// tick, 23 of 400 such worlds (then of 64-203 robots) differed: a waiting
+/// robot re-predicted for a stale pair event in its slot drew afresh, and
+/// which slot holds a pair event depends on the cell crossings
+/// (docs/model.md section 6).
 #[test]
 fn random_worlds_do_not_depend_on_the_grid() {
     let mut differ = Vec::new();
@@ -118,7 +136,7 @@ fn random_worlds_do_not_depend_on_the_grid() {
             (z >> 11) as f64 / (1u64 << 53) as f64
         };
         let base = Config::default();
-        let n = 64 + (next() * 140.0) as usize;
+        let n = 10 + (next() * 194.0) as usize;
         let side =
             base.arena_side * (n as f64 / base.n_robots as f64).sqrt() * (0.7 + 0.6 * next());
         let cfg = Config {
