@@ -10,7 +10,8 @@
 //! not decide (F is held above F_d, where every P_f is 0), and nothing
 //! moves but the one robot followed. The second scene sends one of the
 //! crowd off on a trip with an item in view: its capture out through the
-//! crowd.
+//! crowd. The third sends one off with nothing to see: how long it takes
+//! to leave the nest past the others.
 
 use crate::allocation::Policy;
 use crate::config::Config;
@@ -109,6 +110,94 @@ pub fn rim_capture(
     })
 }
 
+/// What became of one departure from the rim with nothing to see.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RimExit {
+    /// When (s from the start) its centre was first beyond the radius
+    /// asked; `None` if not within the horizon.
+    pub out_s: Option<f64>,
+    /// Its avoidances until then (or until the horizon).
+    pub avoidances: u64,
+}
+
+/// Robot 0 of `standing` (all waiting on the rim) sets off on a trip as a
+/// successful decision sends a robot off, in an arena with no items; the
+/// others stay. Followed until its centre is beyond `radius` of the nest
+/// centre or `horizon` seconds have passed: how long a departure takes to
+/// leave the nest through the crowd on its rim.
+pub fn rim_exit(
+    cfg: &Config,
+    standing: &[Vec2],
+    radius: f64,
+    horizon: f64,
+    seed: u64,
+) -> Result<RimExit, RunError> {
+    let mut c = scene_config(cfg, standing.len(), horizon);
+    c.n_food = 0;
+    let sites: Vec<[f64; 2]> = standing.iter().map(|p| [p.x, p.y]).collect();
+    let mut world = World::at_sites(&c, seed, &sites);
+    place(&mut world, standing);
+    let policy: Box<dyn Policy> = PolicyKind::Frtm.build(&c, seed);
+    let mut sink = ExitWatch {
+        centre: world.nest_c,
+        radius,
+        out_s: None,
+        avoid_times: Vec::new(),
+    };
+    let mut sim = Sim::with_world(&c, policy, world, &mut sink, RunOptions::default());
+    sim.depart(0);
+    sim.start(seed);
+    sim.run_loop()?;
+    // A segment is traced when it ends, after the avoidances in it.
+    let out_s = sink.out_s;
+    let until = out_s.unwrap_or(f64::INFINITY);
+    Ok(RimExit {
+        out_s,
+        avoidances: sink.avoid_times.iter().filter(|&&t| t <= until).count() as u64,
+    })
+}
+
+/// Robot 0's first time beyond `radius` of `centre`, from its segments,
+/// and the times of its avoidances.
+struct ExitWatch {
+    centre: Vec2,
+    radius: f64,
+    out_s: Option<f64>,
+    avoid_times: Vec<f64>,
+}
+
+impl TraceSink for ExitWatch {
+    fn enabled(&self) -> bool {
+        true
+    }
+
+    fn write(&mut self, record: &Record) {
+        match record {
+            Record::Event(e) if e.robot == Some(0) && e.kind == EventKind::Avoid => {
+                self.avoid_times.push(e.t)
+            }
+            Record::Segment(g) if g.robot == 0 && self.out_s.is_none() => {
+                let q = Vec2::from(g.p0) - self.centre;
+                let v = Vec2::from(g.v);
+                let c = q.norm_squared() - self.radius * self.radius;
+                if c > 0.0 {
+                    self.out_s = Some(g.t0);
+                    return;
+                }
+                // |q + v s| = radius for s >= 0, within the segment.
+                let (a, b) = (v.norm_squared(), q.dot(&v));
+                if a > 0.0 {
+                    let s = (-b + (b * b - a * c).max(0.0).sqrt()) / a;
+                    if g.t0 + s <= g.t1 {
+                        self.out_s = Some(g.t0 + s);
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+}
+
 /// Robot 0's first grab, and its avoidances before it.
 #[derive(Default)]
 struct GrabWatch {
@@ -195,6 +284,41 @@ mod tests {
         assert!(a.avoidances >= 1, "{a:?}");
         let t = a.in_nest_s.expect("in the nest");
         assert!(t > (0.3 + 0.063) / cfg.robot_speed, "{a:?}");
+    }
+
+    /// With nobody else on the rim a departure leaves the nest at once or
+    /// after one crossing (its turn and its path inside, at the robot's
+    /// speed), avoiding nobody, once 1 cm beyond where it stood; a ring of
+    /// robots standing shoulder to
+    /// shoulder on the rim, 0.2 m apart, keeps it in longer on some
+    /// headings (and makes it avoid them).
+    #[test]
+    fn a_departure_leaves_the_nest_past_the_crowd() {
+        let cfg = foot_bot();
+        let c = Vec2::from(cfg.nest_center());
+        let ring = cfg.nest_radius - cfg.ground_sensors[0][0];
+        let site = |a: f64| c + Vec2::new(a.cos(), a.sin()) * ring;
+        let crossing =
+            (std::f64::consts::PI / cfg.turn_rate() + 2.0 * ring / cfg.robot_speed) * 1.1;
+        let (mut alone, mut crowd) = (Vec::new(), Vec::new());
+        for seed in 1..=20 {
+            let a = rim_exit(&cfg, &[site(0.0)], ring + 0.01, 120.0, seed).unwrap();
+            assert_eq!(a.avoidances, 0, "{a:?}");
+            alone.push(a.out_s.expect("left"));
+            let n = (std::f64::consts::TAU * ring / 0.2) as usize;
+            let sites: Vec<Vec2> = (0..n)
+                .map(|k| site(k as f64 * std::f64::consts::TAU / n as f64))
+                .collect();
+            crowd.push(rim_exit(&cfg, &sites, ring + 0.01, 120.0, seed).unwrap());
+        }
+        assert!(
+            alone.iter().all(|&t| t <= crossing),
+            "{alone:?} vs {crossing}"
+        );
+        let mean = |x: &[f64]| x.iter().sum::<f64>() / x.len() as f64;
+        let held: Vec<f64> = crowd.iter().map(|e| e.out_s.unwrap_or(120.0)).collect();
+        assert!(mean(&held) > mean(&alone), "{held:?} vs {alone:?}");
+        assert!(crowd.iter().any(|e| e.avoidances > 0), "{crowd:?}");
     }
 
     /// A robot leaving the rim for an item straight out grabs it after its
