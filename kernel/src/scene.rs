@@ -92,18 +92,8 @@ pub fn rim_capture(
 ) -> Result<RimCapture, RunError> {
     let mut c = scene_config(cfg, standing.len(), horizon);
     c.n_food = 1;
-    // Placed by hand: a crowd larger than the start's random placement
-    // fits in the nest still stands where the chain put it.
-    let sites: Vec<[f64; 2]> = standing.iter().map(|p| [p.x, p.y]).collect();
-    let mut world = World::at_sites(&c, seed, &sites);
-    place(&mut world, standing);
-    world.food[0].p = item;
-    let policy: Box<dyn Policy> = PolicyKind::Frtm.build(&c, seed);
     let mut sink = GrabWatch::default();
-    let mut sim = Sim::with_world(&c, policy, world, &mut sink, RunOptions::default());
-    sim.depart(0);
-    sim.start(seed);
-    sim.run_loop()?;
+    depart_from_crowd(&c, standing, seed, |w| w.food[0].p = item, &mut sink)?;
     Ok(RimCapture {
         grab_s: sink.grab_s,
         avoidances: sink.avoidances,
@@ -134,20 +124,13 @@ pub fn rim_exit(
 ) -> Result<RimExit, RunError> {
     let mut c = scene_config(cfg, standing.len(), horizon);
     c.n_food = 0;
-    let sites: Vec<[f64; 2]> = standing.iter().map(|p| [p.x, p.y]).collect();
-    let mut world = World::at_sites(&c, seed, &sites);
-    place(&mut world, standing);
-    let policy: Box<dyn Policy> = PolicyKind::Frtm.build(&c, seed);
     let mut sink = ExitWatch {
-        centre: world.nest_c,
+        centre: Vec2::from(c.nest_center()),
         radius,
         out_s: None,
         avoid_times: Vec::new(),
     };
-    let mut sim = Sim::with_world(&c, policy, world, &mut sink, RunOptions::default());
-    sim.depart(0);
-    sim.start(seed);
-    sim.run_loop()?;
+    depart_from_crowd(&c, standing, seed, |_| {}, &mut sink)?;
     // A segment is traced when it ends, after the avoidances in it.
     let out_s = sink.out_s;
     let until = out_s.unwrap_or(f64::INFINITY);
@@ -222,6 +205,30 @@ impl TraceSink for GrabWatch {
             }
         }
     }
+}
+
+/// Robot 0 of a crowd placed by hand at `standing` (all waiting, facing
+/// the centre) sets off as a successful decision sends a robot off, the
+/// world's items as `items` leaves them; run to the end of `c`'s mission
+/// with `sink` watching.
+fn depart_from_crowd(
+    c: &Config,
+    standing: &[Vec2],
+    seed: u64,
+    items: impl FnOnce(&mut World),
+    sink: &mut dyn TraceSink,
+) -> Result<(), RunError> {
+    // Placed by hand: a crowd larger than the start's random placement
+    // fits in the nest still stands where the chain put it.
+    let sites: Vec<[f64; 2]> = standing.iter().map(|p| [p.x, p.y]).collect();
+    let mut world = World::at_sites(c, seed, &sites);
+    place(&mut world, standing);
+    items(&mut world);
+    let policy: Box<dyn Policy> = PolicyKind::Frtm.build(c, seed);
+    let mut sim = Sim::with_world(c, policy, world, sink, RunOptions::default());
+    sim.depart(0);
+    sim.start(seed);
+    sim.run_loop()
 }
 
 /// A scene's config: `n` robots, a mission of `horizon`, and F held so
