@@ -604,6 +604,18 @@ mod tests {
         assert!(met > 10_000, "only {met} lines met a capsule");
     }
 
+    /// One of the four corners of the box `{x in along, |y| <= half}`, at
+    /// random.
+    fn box_corner(rng: &mut impl rand::Rng, along: (f64, f64), half: f64) -> Vec2 {
+        let x = if rng.random_bool(0.5) {
+            along.0
+        } else {
+            along.1
+        };
+        let y = if rng.random_bool(0.5) { half } else { -half };
+        Vec2::new(x, y)
+    }
+
     /// `box_entry` is where `box_span` along the x axis starts, on random
     /// lines, lines through the box's corners and along its sides, and
     /// still or axis-parallel motion.
@@ -624,13 +636,7 @@ mod tests {
             let q = if k % 2 == 0 {
                 Vec2::new(rng.random_range(-0.6..0.6), rng.random_range(-0.6..0.6))
             } else {
-                let x = if rng.random_bool(0.5) {
-                    along.0
-                } else {
-                    along.1
-                };
-                let y = if rng.random_bool(0.5) { half } else { -half };
-                Vec2::new(x, y) - w * rng.random_range(0.0..10.0)
+                box_corner(&mut rng, along, half) - w * rng.random_range(0.0..10.0)
             };
             let want = box_span(q, w, Vec2::x(), along, half).map(|s| s.start);
             assert_eq!(box_entry(q, w, along, half), want, "q {q:?} w {w:?}");
@@ -657,16 +663,11 @@ mod tests {
                 0 => Vec2::new(rng.random_range(-0.6..0.6), rng.random_range(-0.6..0.6)),
                 1 => a,
                 _ => {
-                    let x = if rng.random_bool(0.5) {
-                        along.0
-                    } else {
-                        along.1
-                    };
-                    let y = if rng.random_bool(0.5) { half } else { -half };
+                    let corner = box_corner(&mut rng, along, half);
                     let off =
                         Vec2::new(rng.random_range(-1e-6..1e-6), rng.random_range(-1e-6..1e-6));
                     // By the corner, or on past it by up to its own length.
-                    a + (Vec2::new(x, y) + off - a) * rng.random_range(0.999..2.0)
+                    a + (corner + off - a) * rng.random_range(0.999..2.0)
                 }
             };
             let want = box_entry(a, b - a, along, half);

@@ -210,11 +210,12 @@ fn rays_meet_wall(
             if d > ring.s1 && rate >= 0.0 {
                 return None;
             }
-            // Closing from beyond `s1`, the reach is met no earlier than
-            // `s1` (widened by a relative 1e-9 over the reach's rounding) is:
-            // the division and the sum round monotonically, so this is a
-            // lower bound in floating point too, and a sampled controller
-            // acts at most a tick's slack before it. Such a wall spares
+            // Closing from beyond `s1`, the rays' reach is met no earlier
+            // than the time the wall comes within `s1` (widened by a
+            // relative 1e-9 over the reach's rounding): the division and the
+            // sum round monotonically, so this is a lower bound in floating
+            // point too, and a sampled controller acts at most a tick's
+            // slack before it. Such a wall spares
             // the ten rays' reach below.
             let far = ring.s1 * (1.0 + 1e-9);
             if d > far && rate < 0.0 {
