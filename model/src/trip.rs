@@ -601,8 +601,10 @@ impl TripKernels {
         // The first look of a same-tick loser: lost, whatever its race.
         let mut lose_first = vec![0.0; len];
         if first_look_lost {
-            for o in &in_view.outcomes {
-                lose_first[legs.same_tick_loss_after(o.capture)] += o.p;
+            // By capture length, as `in_view_captures` holds them: one
+            // loss time per length, not one per outcome.
+            for &(capture, p) in &legs.in_view_captures {
+                lose_first[legs.same_tick_loss_after(capture)] += p;
             }
         }
         let (grab_at, home_at, lose_at) = (support(&grab_at), support(&home_at), support(&lose_at));
