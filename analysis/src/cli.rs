@@ -246,6 +246,10 @@ pub struct MeanfieldArgs {
     pub no_congestion: bool,
     #[arg(long)]
     pub food_spread: bool,
+    /// The foot-bot's departures leave through the crowd by its exit
+    /// scenes (`model::Options::crowd_exit`; docs/model.md 13.2).
+    #[arg(long)]
+    pub crowd_exit: bool,
     /// Worker threads (results never depend on it).
     #[arg(long)]
     pub threads: Option<usize>,

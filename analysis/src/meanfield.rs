@@ -199,6 +199,7 @@ pub fn command(args: &MeanfieldArgs) -> Result<(), CliError> {
         depletion: !args.no_depletion,
         congestion: !args.no_congestion,
         food_spread: args.food_spread,
+        crowd_exit: args.crowd_exit,
     };
     crate::study::set_threads(args.threads)?;
     let mut label = args
@@ -252,6 +253,7 @@ fn options_json(args: &MeanfieldArgs, opts: Options) -> serde_json::Value {
         "depletion": opts.depletion,
         "congestion": opts.congestion,
         "food_spread": opts.food_spread,
+        "crowd_exit": opts.crowd_exit,
     })
 }
 

@@ -11,7 +11,7 @@
 //! start lattice, spread over the nest's inside.
 
 use crate::geometry::TravelLaws;
-use crate::threading::{CaptureDelay, Threading};
+use crate::threading::{CrowdDelay, CrowdExit, Threading};
 use kernel::Config;
 
 /// A function of the crowd on the rim tabulated on a fine grid of crowd
@@ -130,6 +130,9 @@ pub struct Encounters {
     /// controller (`threading`); None for the contact robot, whose rim is
     /// the rods' pockets above.
     threading: Option<Threading>,
+    /// Departures leave through the crowd by the exit scenes
+    /// (`Options::crowd_exit`).
+    crowd_exit: bool,
     n_total: f64,
 }
 
@@ -257,6 +260,12 @@ fn over_free_headings(cfg: &Config, n: usize, f: impl Fn(f64) -> f64) -> Option<
 
 impl Encounters {
     pub fn new(cfg: &Config, laws: &TravelLaws) -> Self {
+        Self::with_crowd_exit(cfg, laws, false)
+    }
+
+    /// [`Encounters::new`], the foot-bot's departures leaving through the
+    /// crowd by its exit scenes if `crowd_exit` (`Options::crowd_exit`).
+    pub fn with_crowd_exit(cfg: &Config, laws: &TravelLaws, crowd_exit: bool) -> Self {
         let width = 2.0 * blocking_reach(cfg);
         let v = cfg.robot_speed;
         let nest_area = std::f64::consts::PI * cfg.nest_radius * cfg.nest_radius;
@@ -285,7 +294,8 @@ impl Encounters {
                 _ => None,
             },
             threading: (cfg.sensing == kernel::config::SensingModel::Ir)
-                .then(|| Threading::new(cfg)),
+                .then(|| Threading::new(cfg, crowd_exit)),
+            crowd_exit,
             n_total: cfg.n_robots as f64,
         };
         // At most C / d robots fit on the rim; no more than N_T stand there.
@@ -566,10 +576,21 @@ impl Encounters {
     /// front of it: the foot-bot's capture scenes (`threading`); `None`
     /// for the contact robot, whose block is geometric
     /// ([`in_view_start_blocked`](Self::in_view_start_blocked)).
-    pub fn in_view_capture(&self, standing: f64, trapped: f64) -> Option<CaptureDelay> {
+    pub fn in_view_capture(&self, standing: f64, trapped: f64) -> Option<CrowdDelay> {
         self.threading
             .as_ref()
             .map(|t| t.at(standing).capture_with(trapped))
+    }
+
+    /// How a departure with nothing in view leaves through `standing`
+    /// robots on the rim: the foot-bot's exit scenes (`threading`), with
+    /// `Options::crowd_exit`; `None` without them and for the contact
+    /// robot, whose exit is the reflecting rim of `TripLegs::rim_exit`.
+    pub fn crowd_exit(&self, standing: f64) -> Option<CrowdExit> {
+        if !self.crowd_exit {
+            return None;
+        }
+        self.threading.as_ref().map(|t| t.at(standing).exit)
     }
 
     /// Avoidances per second of one trapped robot, with `standing` robots
@@ -602,7 +623,11 @@ impl Encounters {
     /// reach the rim again across the nest, and every attempt to cross it is
     /// blocked with chance b; a blocked robot is sent back with chance c
     /// ([`Encounters::rim_reflection`]), so it makes 1/(1 - c) attempts.
+    /// The foot-bot's are its exit scenes' (`crowd_exit`).
     pub fn per_rim_departure(&self, standing: f64) -> f64 {
+        if let Some(exit) = self.crowd_exit(standing) {
+            return exit.avoidances;
+        }
         let c = self.rim_reflection(standing);
         let q = self.rim_start_blocked(standing).min(1.0 - 1e-9);
         q / (1.0 - q) + self.inwards / (1.0 - q) * self.rim_blocked(standing) / (1.0 - c)
@@ -669,6 +694,26 @@ mod tests {
         contact.sensing = kernel::config::SensingModel::Contact;
         let enc = Encounters::new(&contact, &TravelLaws::new(&contact));
         assert_eq!(enc.rim_start_blocked(8.0), 0.0);
+    }
+
+    /// The exit scenes stand in for the reflecting rim only when asked,
+    /// and only for the foot-bot: their law then gives the exit and its
+    /// avoidances.
+    #[test]
+    fn departures_leave_through_the_crowd_only_when_asked() {
+        let cfg = Config::from_json(include_str!("../../fixtures/paper-L4.json")).unwrap();
+        let laws = TravelLaws::new(&cfg);
+        assert!(Encounters::new(&cfg, &laws).crowd_exit(8.0).is_none());
+        let enc = Encounters::with_crowd_exit(&cfg, &laws, true);
+        let exit = enc.crowd_exit(8.0).expect("the foot-bot's exit scenes");
+        assert_eq!(enc.per_rim_departure(8.0), exit.avoidances);
+        assert!(exit.avoidances > 0.5, "{exit:?}");
+        let mut contact = cfg.clone();
+        contact.sensing = kernel::config::SensingModel::Contact;
+        let laws = TravelLaws::new(&contact);
+        assert!(Encounters::with_crowd_exit(&contact, &laws, true)
+            .crowd_exit(8.0)
+            .is_none());
     }
 
     #[test]

@@ -138,6 +138,11 @@ pub struct Setup {
     enc: Encounters,
     legs: TripLegs,
     exit_rim: Draw,
+    /// With `Options::crowd_exit`, the foot-bot's exit from the rim by the
+    /// crowd left standing when it goes (`Encounters::crowd_exit` at 0, 1,
+    /// ... robots); otherwise empty, and every exit is `exit_rim`'s, at the
+    /// mean crowd.
+    exit_by_crowd: Vec<Draw>,
     exit_start: Draw,
     delivery: Draw,
     homing: Draw,
@@ -156,9 +161,17 @@ impl Setup {
     pub fn new(cfg: &Config, fb: Feedback, enc: Encounters, congestion: bool) -> Self {
         let laws = TravelLaws::new(cfg);
         let legs = TripLegs::new(cfg, &laws, &enc, fb);
+        let exit_by_crowd = (0..cfg.n_robots)
+            .map_while(|n| enc.crowd_exit(n as f64))
+            .map(|exit| {
+                let times = exit.quantiles_s.into_iter();
+                Draw::new(&TickPmf::from_durations(times, cfg.control_period))
+            })
+            .collect();
         Self {
             enc,
             exit_rim: Draw::new(&legs.exit_rim),
+            exit_by_crowd,
             exit_start: Draw::new(&legs.exit_start),
             delivery: Draw::new(&legs.delivery),
             homing: Draw::new(&legs.homing),
@@ -358,6 +371,7 @@ pub fn run(cfg: &Config, policy: PolicyKind, setup: &Setup, stride: usize, seed:
         enc,
         legs,
         exit_rim,
+        exit_by_crowd,
         exit_start,
         congestion,
         ..
@@ -550,9 +564,14 @@ pub fn run(cfg: &Config, policy: PolicyKind, setup: &Setup, stride: usize, seed:
             // The robots that left the rim in this tick race one another
             // for the items nearest in view of several (`competition`).
             let rivals = departures.0.saturating_sub(1);
+            // Those that leave the rim go through the crowd that stays.
+            let crowd = standing.saturating_sub(departures.0);
             for &(i, start) in &leaving {
                 let exit = match start {
-                    Start::Rim => exit_rim.sample(&mut rng.trips),
+                    Start::Rim => match exit_by_crowd.get(crowd).or(exit_by_crowd.last()) {
+                        Some(by_crowd) => by_crowd.sample(&mut rng.trips),
+                        None => exit_rim.sample(&mut rng.trips),
+                    },
                     Start::Lattice => exit_start.sample(&mut rng.trips),
                 };
                 if exit > 0 {

@@ -39,6 +39,12 @@ pub struct Options {
     /// Average each decision over F's spread (the trips' success lottery,
     /// see `v_f`) instead of taking F at its mean.
     pub food_spread: bool,
+    /// The foot-bot's departures leave through the crowd on the rim by its
+    /// exit scenes (`threading::CrowdExit`, docs/model.md 13.2 "Leaving
+    /// through the crowd"), the finite version's at the crowd each leaves;
+    /// off, by the reflecting rim. Off by default: on the design it trades
+    /// trip success and V_f for E_e and m_v (13.6).
+    pub crowd_exit: bool,
 }
 
 impl Default for Options {
@@ -48,6 +54,7 @@ impl Default for Options {
             depletion: true,
             congestion: true,
             food_spread: false,
+            crowd_exit: false,
         }
     }
 }
@@ -253,7 +260,7 @@ impl WaitPool {
 /// updated values until they stop changing (a damped fixed point).
 pub fn solve(cfg: &Config, policy: PolicyKind, opts: Options) -> Solution {
     let laws = TravelLaws::new(cfg);
-    let enc = Encounters::new(cfg, &laws);
+    let enc = Encounters::with_crowd_exit(cfg, &laws, opts.crowd_exit);
     let dt = cfg.control_period;
     let mut fb = Feedback::default();
     let mut iterations = 0;

@@ -34,7 +34,7 @@
 use crate::encounter::blocking_reach;
 use crate::geometry::arrival_depth;
 use kernel::geometry::Vec2;
-use kernel::scene::{rim_arrival, rim_capture, Arrival, RimCapture};
+use kernel::scene::{rim_arrival, rim_capture, rim_exit, Arrival, RimCapture, RimExit};
 use kernel::Config;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -63,8 +63,16 @@ pub const TRAPPED_LEVELS: [usize; 4] = [1, 2, 4, 8];
 /// The captures from the rim draw from a stream of their own, so the
 /// chain and its arrivals are as they were without them.
 const CAPTURE_SEED: u64 = 0x0063_6170_7475_7265;
+/// Departures with nothing in view per measured chain step (on their own
+/// seeds): the law's tail needs more than one per crowd.
+const EXITS_PER_STEP: usize = 4;
+/// The departures with nothing in view draw from a stream of their own.
+const EXIT_SEED: u64 = 0x0000_0065_7869_7473;
 /// Quantiles kept of a capture's delay by the crowd.
 pub const CAPTURE_QUANTILES: usize = 16;
+/// Quantiles kept of a departure's time to leave through the crowd: its
+/// tail (a departure held for most of a trip) is what matters.
+pub const EXIT_QUANTILES: usize = 32;
 
 /// What became of the arrivals of one kind at one crowd size.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -84,7 +92,7 @@ pub struct Outcome {
 /// alone: `kernel::scene::rim_capture`, the leaver at a spot the chain
 /// vacates, its item uniform over the ground in camera range).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct CaptureDelay {
+pub struct CrowdDelay {
     /// Mean extra seconds, and their quantiles at (j + 1/2) /
     /// CAPTURE_QUANTILES (a capture not done within the horizon counts the
     /// horizon).
@@ -94,14 +102,14 @@ pub struct CaptureDelay {
     pub avoidances: f64,
 }
 
-impl CaptureDelay {
-    fn mix(self, o: CaptureDelay, w: f64) -> CaptureDelay {
+impl CrowdDelay {
+    fn mix(self, o: CrowdDelay, w: f64) -> CrowdDelay {
         let m = |p: f64, q: f64| p * (1.0 - w) + q * w;
         let mut extra_quantiles = self.extra_quantiles;
         for (q, r) in extra_quantiles.iter_mut().zip(&o.extra_quantiles) {
             *q = m(*q, *r);
         }
-        CaptureDelay {
+        CrowdDelay {
             extra_s: m(self.extra_s, o.extra_s),
             extra_quantiles,
             avoidances: m(self.avoidances, o.avoidances),
@@ -116,7 +124,7 @@ impl CaptureDelay {
         }
         let mut sorted = extra.to_vec();
         sorted.sort_by(f64::total_cmp);
-        CaptureDelay {
+        CrowdDelay {
             extra_s: extra.iter().sum::<f64>() / n as f64,
             extra_quantiles: std::array::from_fn(|j| {
                 sorted[((j as f64 + 0.5) / CAPTURE_QUANTILES as f64 * n as f64) as usize]
@@ -140,8 +148,57 @@ pub struct AtCrowd {
     /// A capture of an item in view by a robot leaving this crowd, and
     /// the same with [`TRAPPED_LEVELS`] held robots in front of the crowd
     /// (the mean number present, and the delay).
-    pub capture: CaptureDelay,
-    pub capture_trapped: [(f64, CaptureDelay); TRAPPED_LEVELS.len()],
+    pub capture: CrowdDelay,
+    pub capture_trapped: [(f64, CrowdDelay); TRAPPED_LEVELS.len()],
+    /// A departure with nothing in view leaving through this crowd (when
+    /// measured: `Threading::new`'s `exits`).
+    pub exit: CrowdExit,
+}
+
+/// How a departure with nothing in view leaves the nest through the crowd
+/// (`kernel::scene::rim_exit`, the leaver at a spot the chain vacates).
+/// The model's search begins once the robot's centre is beyond the ring
+/// robots wait on (`TravelLaws::seeing_radius`), but a robot there is still
+/// between its neighbours, which can turn it back: so each departure is
+/// followed until it is a body width past the ring (past them), and the
+/// same departure alone (same seed, so the same heading) both to there and
+/// to the ring. Its time to leave is the alone time to the ring plus what
+/// the crowd added (no less than zero): the free law's turn and crossing
+/// for this heading, and the crowd's cost on top. The crowd stands still
+/// throughout: a robot that no gap lets out is out at T2 (the trip's end),
+/// where in a run one of its neighbours would have left before (an upper
+/// bound on the tail; docs/model.md 13.6).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct CrowdExit {
+    /// The time to leave (s) at quantiles (j + 1/2) / EXIT_QUANTILES.
+    pub quantiles_s: [f64; EXIT_QUANTILES],
+    /// Mean avoidances until past the crowd.
+    pub avoidances: f64,
+}
+
+impl CrowdExit {
+    fn mix(self, o: CrowdExit, w: f64) -> CrowdExit {
+        let m = |p: f64, q: f64| p * (1.0 - w) + q * w;
+        CrowdExit {
+            quantiles_s: std::array::from_fn(|j| m(self.quantiles_s[j], o.quantiles_s[j])),
+            avoidances: m(self.avoidances, o.avoidances),
+        }
+    }
+
+    fn from_runs(times: &[f64], avoidances: f64) -> Self {
+        let n = times.len();
+        if n == 0 {
+            return Self::default();
+        }
+        let mut sorted = times.to_vec();
+        sorted.sort_by(f64::total_cmp);
+        CrowdExit {
+            quantiles_s: std::array::from_fn(|j| {
+                sorted[((j as f64 + 0.5) / EXIT_QUANTILES as f64 * n as f64) as usize]
+            }),
+            avoidances: avoidances / n as f64,
+        }
+    }
 }
 
 impl Outcome {
@@ -159,12 +216,12 @@ impl Outcome {
 impl AtCrowd {
     /// The capture's delay with `trapped` held robots in front of the
     /// crowd (`with_held`).
-    pub fn capture_with(&self, trapped: f64) -> CaptureDelay {
+    pub fn capture_with(&self, trapped: f64) -> CrowdDelay {
         with_held(
             self.capture,
             &self.capture_trapped,
             trapped,
-            CaptureDelay::mix,
+            CrowdDelay::mix,
         )
     }
 
@@ -250,10 +307,12 @@ impl Tally {
 }
 
 impl Threading {
-    pub fn new(cfg: &Config) -> Self {
+    /// The scenes at every crowd size; the departures with nothing in
+    /// view ([`CrowdExit`]) only if `exits` (`Options::crowd_exit`).
+    pub fn new(cfg: &Config, exits: bool) -> Self {
         let most = cfg.n_robots.saturating_sub(1);
         Self {
-            by_crowd: (0..=most).map(|n| at_crowd(cfg, n)).collect(),
+            by_crowd: (0..=most).map(|n| at_crowd(cfg, n, exits)).collect(),
         }
     }
 
@@ -264,8 +323,7 @@ impl Threading {
         let i = (u.floor() as usize).min(last.saturating_sub(1));
         let (a, b) = (self.by_crowd[i], self.by_crowd[(i + 1).min(last)]);
         let w = u - i as f64;
-        let capture_trapped =
-            mix_levels(a.capture_trapped, &b.capture_trapped, w, CaptureDelay::mix);
+        let capture_trapped = mix_levels(a.capture_trapped, &b.capture_trapped, w, CrowdDelay::mix);
         let own_gap_trapped = mix_levels(a.own_gap_trapped, &b.own_gap_trapped, w, Outcome::mix);
         AtCrowd {
             uniform: a.uniform.mix(b.uniform, w),
@@ -273,6 +331,7 @@ impl Threading {
             own_gap_trapped,
             capture: a.capture.mix(b.capture, w),
             capture_trapped,
+            exit: a.exit.mix(b.exit, w),
         }
     }
 }
@@ -409,15 +468,55 @@ fn measure_capture(
     }
 }
 
+/// The robot leaving from `left` sets off with nothing in view through
+/// the `crowd` ([`CrowdExit`]): its time to leave, and its avoidances,
+/// pushed onto `exits`.
+fn measure_exit(
+    cfg: &Config,
+    crowd: &[Vec2],
+    left: Vec2,
+    rng: &mut ChaCha8Rng,
+    exits: &mut (Vec<f64>, f64),
+) {
+    let ring = cfg.nest_radius - arrival_depth(cfg);
+    let (past, horizon) = (
+        ring + 2.0 * cfg.robot_radius,
+        cfg.t2_steps as f64 * cfg.control_period,
+    );
+    let seed = rng.random();
+    let alone = |radius: f64| match rim_exit(cfg, &[left], radius, horizon, seed) {
+        Ok(RimExit { out_s: Some(t), .. }) => Some(t),
+        _ => None,
+    };
+    // Just beyond the ring: a robot starting on it is not yet out.
+    let (Some(to_ring), Some(to_past)) = (alone(ring + 1e-6), alone(past)) else {
+        return;
+    };
+    if let Ok(e) = rim_exit(cfg, &with_first(left, crowd), past, horizon, seed) {
+        let added = e.out_s.unwrap_or(horizon) - to_past;
+        exits.0.push((to_ring + added).clamp(0.0, horizon));
+        exits.1 += e.avoidances as f64;
+    }
+}
+
+/// `first`, then the crowd.
+fn with_first(first: Vec2, crowd: &[Vec2]) -> Vec<Vec2> {
+    std::iter::once(first)
+        .chain(crowd.iter().copied())
+        .collect()
+}
+
 /// The chain at `standing + 1` robots: each step one leaves at random,
 /// so `standing` stand when the arrivals come; it comes back by its gap
 /// (measured, the crowd unchanged, then again with held robots in front),
 /// then arrivals from uniform bearings until one gets in (measured, each),
 /// which stays where it stopped.
-fn at_crowd(cfg: &Config, standing: usize) -> AtCrowd {
+fn at_crowd(cfg: &Config, standing: usize, exits_measured: bool) -> AtCrowd {
     let mut rng = ChaCha8Rng::seed_from_u64(SEED ^ standing as u64);
     let mut trapped_rng = ChaCha8Rng::seed_from_u64(TRAPPED_SEED ^ standing as u64);
     let mut capture_rng = ChaCha8Rng::seed_from_u64(CAPTURE_SEED ^ standing as u64);
+    let mut exit_rng = ChaCha8Rng::seed_from_u64(EXIT_SEED ^ standing as u64);
+    let mut exits: (Vec<f64>, f64) = Default::default();
     // Extra seconds and avoidances of the captures, without and with
     // held robots in front (and how many were present).
     let mut captures: CaptureRuns = Default::default();
@@ -444,6 +543,9 @@ fn at_crowd(cfg: &Config, standing: usize) -> AtCrowd {
                 TRAPPED_LEVELS[TRAPPED_LEVELS.len() - 1],
             );
             measure_capture(cfg, &crowd, left, &front, &mut capture_rng, &mut captures);
+            for _ in 0..EXITS_PER_STEP * usize::from(exits_measured) {
+                measure_exit(cfg, &crowd, left, &mut exit_rng, &mut exits);
+            }
         }
         if measured {
             let bearing = within_own_gap(cfg, &crowd, left, rng.random());
@@ -491,15 +593,16 @@ fn at_crowd(cfg: &Config, standing: usize) -> AtCrowd {
         own_gap: own_gap.outcome(),
         own_gap_trapped: with_trapped
             .map(|(present, tally)| (present as f64 / ARRIVALS as f64, tally.outcome())),
-        capture: CaptureDelay::from_runs(&captures[0].0, captures[0].1),
+        capture: CrowdDelay::from_runs(&captures[0].0, captures[0].1),
         capture_trapped: std::array::from_fn(|j| {
             let (extra, avoidances, present) = &captures[j + 1];
             let runs = extra.len().max(1) as f64;
             (
                 *present as f64 / runs,
-                CaptureDelay::from_runs(extra, *avoidances),
+                CrowdDelay::from_runs(extra, *avoidances),
             )
         }),
+        exit: CrowdExit::from_runs(&exits.0, exits.1),
     }
 }
 
@@ -515,7 +618,7 @@ mod tests {
     /// more of the arrivals (the chain's crowd, 64 arrivals each).
     #[test]
     fn a_fuller_rim_holds_more_arrivals() {
-        let t = Threading::new(&paper());
+        let t = Threading::new(&paper(), false);
         for empty in [t.by_crowd[0].uniform, t.by_crowd[0].own_gap] {
             assert_eq!(empty.held, 0.0);
             assert_eq!(empty.avoidances, 0.0);
@@ -538,7 +641,7 @@ mod tests {
         assert_eq!(own.own_gap_with(1e9), own.own_gap_trapped[3].1);
         // A capture leaving an empty rim costs nothing; leaving a crowd
         // with held robots in front of it, more than the crowd alone.
-        assert_eq!(t.at(0.0).capture, CaptureDelay::default());
+        assert_eq!(t.at(0.0).capture, CrowdDelay::default());
         let crowd = t.at(10.0);
         let held: Vec<f64> = crowd.capture_trapped.iter().map(|l| l.0).collect();
         assert!(
@@ -549,6 +652,40 @@ mod tests {
         assert_eq!(none, crowd.capture);
         assert!(eight.extra_s > none.extra_s + 1.0, "{none:?} {eight:?}");
         let q = eight.extra_quantiles;
+        assert!(q.windows(2).all(|w| w[0] <= w[1]), "{q:?}");
+    }
+
+    /// A departure from an empty rim leaves as the free law says (the
+    /// turn, then out at once or across the nest), avoiding nobody; a
+    /// fuller rim holds more departures for long, with more avoidances.
+    #[test]
+    fn a_fuller_rim_holds_more_departures() {
+        let cfg = paper();
+        let t = Threading::new(&cfg, true);
+        let laws = crate::geometry::TravelLaws::new(&cfg);
+        // Out at once after the turn (`exit_rim`'s tick 0), or the turn
+        // and a crossing.
+        let outwards = laws.exit_rim.p[0];
+        let free_ticks = outwards * laws.turn_out.mean()
+            + (1.0 - outwards) * (laws.turn_in.mean() + laws.crossing.mean());
+        let mean = |e: &CrowdExit| e.quantiles_s.iter().sum::<f64>() / EXIT_QUANTILES as f64;
+        let over = |e: &CrowdExit, s: f64| {
+            e.quantiles_s.iter().filter(|&&q| q > s).count() as f64 / EXIT_QUANTILES as f64
+        };
+        let empty = t.at(0.0).exit;
+        assert_eq!(empty.avoidances, 0.0);
+        // The same free law, the scene's run to the ring and the model's
+        // chords rounded to ticks (32 quantiles of 256 runs).
+        let free_s = free_ticks * cfg.control_period;
+        assert!((mean(&empty) - free_s).abs() < 1.5, "{empty:?} {free_s}");
+        assert_eq!(over(&empty, 40.0), 0.0, "{empty:?}");
+        let (few, many) = (t.at(3.0).exit, t.at(12.0).exit);
+        assert!(
+            over(&many, 40.0) > over(&few, 40.0) + 0.05,
+            "{few:?} {many:?}"
+        );
+        assert!(many.avoidances > few.avoidances + 0.5, "{few:?} {many:?}");
+        let q = many.quantiles_s;
         assert!(q.windows(2).all(|w| w[0] <= w[1]), "{q:?}");
     }
 }

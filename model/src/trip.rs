@@ -378,8 +378,13 @@ impl TripLegs {
     }
 
     /// Leaving the nest from the rim with `standing` robots on it (`exit_rim`;
-    /// the item layout reads it too, `Layout::with_exit`).
+    /// the item layout reads it too, `Layout::with_exit`): by the
+    /// reflecting rim of `rim_exit`, or, with `Options::crowd_exit`, the
+    /// foot-bot's through its exit scenes (`threading::CrowdExit`).
     pub fn rim_exit(cfg: &Config, laws: &TravelLaws, enc: &Encounters, standing: f64) -> TickPmf {
+        if let Some(exit) = enc.crowd_exit(standing) {
+            return TickPmf::from_durations(exit.quantiles_s.into_iter(), cfg.control_period);
+        }
         rim_exit(
             laws,
             enc.rim_start_blocked(standing),
