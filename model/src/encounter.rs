@@ -11,7 +11,7 @@
 //! start lattice, spread over the nest's inside.
 
 use crate::geometry::TravelLaws;
-use crate::threading::{CrowdDelay, CrowdExit, Threading};
+use crate::threading::{CaptureDelay, CrowdExit, Threading};
 use kernel::Config;
 
 /// A function of the crowd on the rim tabulated on a fine grid of crowd
@@ -576,7 +576,7 @@ impl Encounters {
     /// front of it: the foot-bot's capture scenes (`threading`); `None`
     /// for the contact robot, whose block is geometric
     /// ([`in_view_start_blocked`](Self::in_view_start_blocked)).
-    pub fn in_view_capture(&self, standing: f64, trapped: f64) -> Option<CrowdDelay> {
+    pub fn in_view_capture(&self, standing: f64, trapped: f64) -> Option<CaptureDelay> {
         self.threading
             .as_ref()
             .map(|t| t.at(standing).capture_with(trapped))

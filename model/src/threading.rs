@@ -30,6 +30,11 @@
 //! the chain has held fewer, and a level with no more than the one below
 //! takes that one's arrival), and the solver reads the own-gap outcome at
 //! its trapped pool's size, by the mean number actually present.
+//!
+//! **The leavers.** The robot each step removes sets off too: for an item
+//! in view (`CaptureDelay`), and, with `Options::crowd_exit`, with nothing
+//! in view, to see how long it takes to get past its neighbours
+//! (`CrowdExit`).
 
 use crate::encounter::blocking_reach;
 use crate::geometry::arrival_depth;
@@ -92,7 +97,7 @@ pub struct Outcome {
 /// alone: `kernel::scene::rim_capture`, the leaver at a spot the chain
 /// vacates, its item uniform over the ground in camera range).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct CrowdDelay {
+pub struct CaptureDelay {
     /// Mean extra seconds, and their quantiles at (j + 1/2) /
     /// CAPTURE_QUANTILES (a capture not done within the horizon counts the
     /// horizon).
@@ -102,14 +107,14 @@ pub struct CrowdDelay {
     pub avoidances: f64,
 }
 
-impl CrowdDelay {
-    fn mix(self, o: CrowdDelay, w: f64) -> CrowdDelay {
+impl CaptureDelay {
+    fn mix(self, o: CaptureDelay, w: f64) -> CaptureDelay {
         let m = |p: f64, q: f64| p * (1.0 - w) + q * w;
         let mut extra_quantiles = self.extra_quantiles;
         for (q, r) in extra_quantiles.iter_mut().zip(&o.extra_quantiles) {
             *q = m(*q, *r);
         }
-        CrowdDelay {
+        CaptureDelay {
             extra_s: m(self.extra_s, o.extra_s),
             extra_quantiles,
             avoidances: m(self.avoidances, o.avoidances),
@@ -124,7 +129,7 @@ impl CrowdDelay {
         }
         let mut sorted = extra.to_vec();
         sorted.sort_by(f64::total_cmp);
-        CrowdDelay {
+        CaptureDelay {
             extra_s: extra.iter().sum::<f64>() / n as f64,
             extra_quantiles: std::array::from_fn(|j| {
                 sorted[((j as f64 + 0.5) / CAPTURE_QUANTILES as f64 * n as f64) as usize]
@@ -148,8 +153,8 @@ pub struct AtCrowd {
     /// A capture of an item in view by a robot leaving this crowd, and
     /// the same with [`TRAPPED_LEVELS`] held robots in front of the crowd
     /// (the mean number present, and the delay).
-    pub capture: CrowdDelay,
-    pub capture_trapped: [(f64, CrowdDelay); TRAPPED_LEVELS.len()],
+    pub capture: CaptureDelay,
+    pub capture_trapped: [(f64, CaptureDelay); TRAPPED_LEVELS.len()],
     /// A departure with nothing in view leaving through this crowd (when
     /// measured: `Threading::new`'s `exits`).
     pub exit: CrowdExit,
@@ -216,12 +221,12 @@ impl Outcome {
 impl AtCrowd {
     /// The capture's delay with `trapped` held robots in front of the
     /// crowd (`with_held`).
-    pub fn capture_with(&self, trapped: f64) -> CrowdDelay {
+    pub fn capture_with(&self, trapped: f64) -> CaptureDelay {
         with_held(
             self.capture,
             &self.capture_trapped,
             trapped,
-            CrowdDelay::mix,
+            CaptureDelay::mix,
         )
     }
 
@@ -323,7 +328,8 @@ impl Threading {
         let i = (u.floor() as usize).min(last.saturating_sub(1));
         let (a, b) = (self.by_crowd[i], self.by_crowd[(i + 1).min(last)]);
         let w = u - i as f64;
-        let capture_trapped = mix_levels(a.capture_trapped, &b.capture_trapped, w, CrowdDelay::mix);
+        let capture_trapped =
+            mix_levels(a.capture_trapped, &b.capture_trapped, w, CaptureDelay::mix);
         let own_gap_trapped = mix_levels(a.own_gap_trapped, &b.own_gap_trapped, w, Outcome::mix);
         AtCrowd {
             uniform: a.uniform.mix(b.uniform, w),
@@ -507,10 +513,11 @@ fn with_first(first: Vec2, crowd: &[Vec2]) -> Vec<Vec2> {
 }
 
 /// The chain at `standing + 1` robots: each step one leaves at random,
-/// so `standing` stand when the arrivals come; it comes back by its gap
-/// (measured, the crowd unchanged, then again with held robots in front),
-/// then arrivals from uniform bearings until one gets in (measured, each),
-/// which stays where it stopped.
+/// so `standing` stand when the arrivals come (measured as it leaves: for
+/// an item in view, and, if `exits_measured`, with nothing in view); it
+/// comes back by its gap (measured, the crowd unchanged, then again with
+/// held robots in front), then arrivals from uniform bearings until one
+/// gets in (measured, each), which stays where it stopped.
 fn at_crowd(cfg: &Config, standing: usize, exits_measured: bool) -> AtCrowd {
     let mut rng = ChaCha8Rng::seed_from_u64(SEED ^ standing as u64);
     let mut trapped_rng = ChaCha8Rng::seed_from_u64(TRAPPED_SEED ^ standing as u64);
@@ -593,13 +600,13 @@ fn at_crowd(cfg: &Config, standing: usize, exits_measured: bool) -> AtCrowd {
         own_gap: own_gap.outcome(),
         own_gap_trapped: with_trapped
             .map(|(present, tally)| (present as f64 / ARRIVALS as f64, tally.outcome())),
-        capture: CrowdDelay::from_runs(&captures[0].0, captures[0].1),
+        capture: CaptureDelay::from_runs(&captures[0].0, captures[0].1),
         capture_trapped: std::array::from_fn(|j| {
             let (extra, avoidances, present) = &captures[j + 1];
             let runs = extra.len().max(1) as f64;
             (
                 *present as f64 / runs,
-                CrowdDelay::from_runs(extra, *avoidances),
+                CaptureDelay::from_runs(extra, *avoidances),
             )
         }),
         exit: CrowdExit::from_runs(&exits.0, exits.1),
@@ -641,7 +648,7 @@ mod tests {
         assert_eq!(own.own_gap_with(1e9), own.own_gap_trapped[3].1);
         // A capture leaving an empty rim costs nothing; leaving a crowd
         // with held robots in front of it, more than the crowd alone.
-        assert_eq!(t.at(0.0).capture, CrowdDelay::default());
+        assert_eq!(t.at(0.0).capture, CaptureDelay::default());
         let crowd = t.at(10.0);
         let held: Vec<f64> = crowd.capture_trapped.iter().map(|l| l.0).collect();
         assert!(
