@@ -281,6 +281,10 @@ pub struct LegsArgs {
     pub runs: u64,
     #[arg(long, default_value_t = 1)]
     pub first_seed: u64,
+    /// The model side with the foot-bot's departures leaving through the
+    /// crowd by its exit scenes (`model::Options::crowd_exit`).
+    #[arg(long)]
+    pub crowd_exit: bool,
     /// Worker threads (results never depend on it).
     #[arg(long)]
     pub threads: Option<usize>,

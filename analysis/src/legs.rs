@@ -681,7 +681,11 @@ pub fn command(args: &LegsArgs) -> Result<(), CliError> {
     for t in &tallies {
         total.add(t);
     }
-    let solution = model::solve(&cfg, policy, model::Options::default());
+    let opts = model::Options {
+        crowd_exit: args.crowd_exit,
+        ..model::Options::default()
+    };
+    let solution = model::solve(&cfg, policy, opts);
     let laws = model::geometry::TravelLaws::new(&cfg);
     // The trip's own layout: its exit from the rim is the crowd's.
     let fb = solution.feedback;
