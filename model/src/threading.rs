@@ -110,13 +110,9 @@ pub struct CaptureDelay {
 impl CaptureDelay {
     fn mix(self, o: CaptureDelay, w: f64) -> CaptureDelay {
         let m = |p: f64, q: f64| p * (1.0 - w) + q * w;
-        let mut extra_quantiles = self.extra_quantiles;
-        for (q, r) in extra_quantiles.iter_mut().zip(&o.extra_quantiles) {
-            *q = m(*q, *r);
-        }
         CaptureDelay {
             extra_s: m(self.extra_s, o.extra_s),
-            extra_quantiles,
+            extra_quantiles: mix_each(&self.extra_quantiles, &o.extra_quantiles, w),
             avoidances: m(self.avoidances, o.avoidances),
         }
     }
@@ -127,16 +123,25 @@ impl CaptureDelay {
         if n == 0 {
             return Self::default();
         }
-        let mut sorted = extra.to_vec();
-        sorted.sort_by(f64::total_cmp);
         CaptureDelay {
             extra_s: extra.iter().sum::<f64>() / n as f64,
-            extra_quantiles: std::array::from_fn(|j| {
-                sorted[((j as f64 + 0.5) / CAPTURE_QUANTILES as f64 * n as f64) as usize]
-            }),
+            extra_quantiles: midpoint_quantiles(extra),
             avoidances: avoidances / n as f64,
         }
     }
+}
+
+/// The quantiles of `xs` (not empty) at (j + 1/2) / Q, j = 0..Q.
+fn midpoint_quantiles<const Q: usize>(xs: &[f64]) -> [f64; Q] {
+    let mut sorted = xs.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    let n = sorted.len();
+    std::array::from_fn(|j| sorted[((j as f64 + 0.5) / Q as f64 * n as f64) as usize])
+}
+
+/// `a` and `b` mixed element by element, with weight `w` on `b`.
+fn mix_each<const Q: usize>(a: &[f64; Q], b: &[f64; Q], w: f64) -> [f64; Q] {
+    std::array::from_fn(|j| a[j] * (1.0 - w) + b[j] * w)
 }
 
 /// What arrivals meet with a given number of robots standing: those from
@@ -183,10 +188,9 @@ pub struct CrowdExit {
 
 impl CrowdExit {
     fn mix(self, o: CrowdExit, w: f64) -> CrowdExit {
-        let m = |p: f64, q: f64| p * (1.0 - w) + q * w;
         CrowdExit {
-            quantiles_s: std::array::from_fn(|j| m(self.quantiles_s[j], o.quantiles_s[j])),
-            avoidances: m(self.avoidances, o.avoidances),
+            quantiles_s: mix_each(&self.quantiles_s, &o.quantiles_s, w),
+            avoidances: self.avoidances * (1.0 - w) + o.avoidances * w,
         }
     }
 
@@ -195,12 +199,8 @@ impl CrowdExit {
         if n == 0 {
             return Self::default();
         }
-        let mut sorted = times.to_vec();
-        sorted.sort_by(f64::total_cmp);
         CrowdExit {
-            quantiles_s: std::array::from_fn(|j| {
-                sorted[((j as f64 + 0.5) / EXIT_QUANTILES as f64 * n as f64) as usize]
-            }),
+            quantiles_s: midpoint_quantiles(times),
             avoidances: avoidances / n as f64,
         }
     }
