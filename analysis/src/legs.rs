@@ -683,6 +683,7 @@ pub fn command(args: &LegsArgs) -> Result<(), CliError> {
     }
     let opts = model::Options {
         crowd_exit: args.crowd_exit,
+        gap_fills: args.gap_fills,
         ..model::Options::default()
     };
     let solution = model::solve(&cfg, policy, opts);
@@ -843,7 +844,7 @@ fn report(cfg: &Config, args: &LegsArgs, t: &Tally, rates: &model::solver::Rates
         rates.find_rate, rates.find_rate_second_leg, rates.find_rate_uniform
     );
     out += &format!(
-        "model: trip {:.1} s, delivered {:.3}; legs: exit {:.1} s (first trip {:.1} s), delivery {:.1} s, homing {:.1} s, sliding at the rim {:.2} s, {:.0} % of deliveries home by the gap they left through, {:.1} % of arrivals trapped for {:.1} s\n",
+        "model: trip {:.1} s, delivered {:.3}; legs: exit {:.1} s (first trip {:.1} s), delivery {:.1} s, homing {:.1} s, sliding at the rim {:.2} s, {:.0} % of deliveries home by the gap they left through ({:.1} % of those held), {:.1} % of arrivals trapped for {:.1} s\n",
         rates.mean_trip_s,
         rates.trip_success,
         rates.exit_rim_s,
@@ -852,6 +853,7 @@ fn report(cfg: &Config, args: &LegsArgs, t: &Tally, rates: &model::solver::Rates
         rates.homing_s,
         rates.arrival_delay_s,
         100.0 * rates.own_gap_share,
+        100.0 * rates.own_gap_held,
         100.0 * rates.trapped_share,
         rates.trap_s
     );
@@ -904,6 +906,7 @@ fn model_avoidances(cfg: &Config, sol: &model::Solution) -> [(&'static str, f64)
     let d = st.departures.max(1e-12);
     let pairs = |m: f64| m * m * (1.0 - 1.0 / cfg.n_robots as f64);
     let roaming = (st.mobile - st.exiting).max(0.0);
+    let own_gap_lag = model::threading::ReturnLag::Poisson(st.own_gap_lag);
     [
         (
             "departures from the rim",
@@ -912,7 +915,8 @@ fn model_avoidances(cfg: &Config, sol: &model::Solution) -> [(&'static str, f64)
         (
             "arrivals at the rim",
             (enc.per_arrival(st.standing, st.trapped) * st.rim_arrivals
-                + enc.per_own_gap_arrival(st.standing, st.trapped) * st.own_gap_arrivals)
+                + enc.per_own_gap_arrival(st.standing, st.trapped, own_gap_lag)
+                    * st.own_gap_arrivals)
                 / d,
         ),
         (

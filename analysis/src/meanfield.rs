@@ -159,7 +159,7 @@ pub fn table(label: &str, c: &Comparison, solve_ms: f64) -> String {
     );
     out += &format!(
         "rates: sighting {:.4}/s roaming ({:.4}/s over the first minute out, {:.4}/s on the second leg), trip success {:.3}, mean trip {:.1} s, \
-         exit {:.1} s, delivery {:.1} s, homing {:.1} s (sliding at the rim {:.2} s; {:.0} % of deliveries home by the gap they left through; {:.1} % of arrivals trapped there for {:.1} s), \
+         exit {:.1} s, delivery {:.1} s, homing {:.1} s (sliding at the rim {:.2} s; {:.0} % of deliveries home by the gap they left through, {:.1} % of those held; {:.1} % of arrivals trapped there for {:.1} s), \
          {} fixed-point iterations\n",
         r.find_rate_uniform,
         r.find_rate,
@@ -171,6 +171,7 @@ pub fn table(label: &str, c: &Comparison, solve_ms: f64) -> String {
         r.homing_s,
         r.arrival_delay_s,
         100.0 * r.own_gap_share,
+        100.0 * r.own_gap_held,
         100.0 * r.trapped_share,
         r.trap_s,
         r.iterations
@@ -200,6 +201,7 @@ pub fn command(args: &MeanfieldArgs) -> Result<(), CliError> {
         congestion: !args.no_congestion,
         food_spread: args.food_spread,
         crowd_exit: args.crowd_exit,
+        gap_fills: args.gap_fills,
     };
     crate::study::set_threads(args.threads)?;
     let mut label = args
@@ -254,6 +256,7 @@ fn options_json(args: &MeanfieldArgs, opts: Options) -> serde_json::Value {
         "congestion": opts.congestion,
         "food_spread": opts.food_spread,
         "crowd_exit": opts.crowd_exit,
+        "gap_fills": opts.gap_fills,
     })
 }
 

@@ -11,7 +11,7 @@
 //! start lattice, spread over the nest's inside.
 
 use crate::geometry::TravelLaws;
-use crate::threading::{CaptureDelay, CrowdExit, Threading};
+use crate::threading::{CaptureDelay, CrowdExit, ReturnLag, Scenes, Threading};
 use kernel::Config;
 
 /// A function of the crowd on the rim tabulated on a fine grid of crowd
@@ -130,9 +130,10 @@ pub struct Encounters {
     /// controller (`threading`); None for the contact robot, whose rim is
     /// the rods' pockets above.
     threading: Option<Threading>,
-    /// Departures leave through the crowd by the exit scenes
-    /// (`Options::crowd_exit`).
-    crowd_exit: bool,
+    /// The scenes under trial: departures leave through the crowd by the
+    /// exit scenes (`Options::crowd_exit`), own-gap returns meet the gap as
+    /// the arrivals meanwhile left it (`Options::gap_fills`).
+    scenes: Scenes,
     n_total: f64,
 }
 
@@ -260,12 +261,12 @@ fn over_free_headings(cfg: &Config, n: usize, f: impl Fn(f64) -> f64) -> Option<
 
 impl Encounters {
     pub fn new(cfg: &Config, laws: &TravelLaws) -> Self {
-        Self::with_crowd_exit(cfg, laws, false)
+        Self::with_scenes(cfg, laws, Scenes::default())
     }
 
-    /// [`Encounters::new`], the foot-bot's departures leaving through the
-    /// crowd by its exit scenes if `crowd_exit` (`Options::crowd_exit`).
-    pub fn with_crowd_exit(cfg: &Config, laws: &TravelLaws, crowd_exit: bool) -> Self {
+    /// [`Encounters::new`] with the foot-bot's scenes under trial that
+    /// `scenes` asks for (`Options::crowd_exit`, `Options::gap_fills`).
+    pub fn with_scenes(cfg: &Config, laws: &TravelLaws, scenes: Scenes) -> Self {
         let width = 2.0 * blocking_reach(cfg);
         let v = cfg.robot_speed;
         let nest_area = std::f64::consts::PI * cfg.nest_radius * cfg.nest_radius;
@@ -294,8 +295,8 @@ impl Encounters {
                 _ => None,
             },
             threading: (cfg.sensing == kernel::config::SensingModel::Ir)
-                .then(|| Threading::new(cfg, crowd_exit)),
-            crowd_exit,
+                .then(|| Threading::new(cfg, scenes)),
+            scenes,
             n_total: cfg.n_robots as f64,
         };
         // At most C / d robots fit on the rim; no more than N_T stand there.
@@ -504,24 +505,46 @@ impl Encounters {
         self.per_arrival(standing, trapped) * cycle
     }
 
-    /// [`Encounters::sliding_s`] for an arrival by the gap it left through.
-    pub fn own_gap_sliding_s(&self, standing: f64, trapped: f64, cycle: f64) -> f64 {
+    /// [`Encounters::sliding_s`] for an arrival by the gap it left through,
+    /// `lag` arrivals having got in since it left.
+    pub fn own_gap_sliding_s(
+        &self,
+        standing: f64,
+        trapped: f64,
+        lag: ReturnLag,
+        cycle: f64,
+    ) -> f64 {
         if let Some(t) = &self.threading {
-            let a = t.at(standing).own_gap_with(trapped);
+            let a = t.at(standing).own_gap_with(trapped, self.lag(lag));
             return (1.0 - a.held) * a.extra_s;
         }
-        self.per_own_gap_arrival(standing, trapped) * cycle
+        self.per_own_gap_arrival(standing, trapped, lag) * cycle
     }
 
     /// The chance that an arrival by the gap it left through is held at the
     /// rim, `trapped` robots being held in front of the crowd already:
     /// never for the contact robot (its gap is open), the foot-bot's from
     /// `threading` (its IR ring reacts to the gap's edges and to the held
-    /// robots in front of it).
-    pub fn own_gap_held_share(&self, standing: f64, trapped: f64) -> f64 {
-        self.threading
-            .as_ref()
-            .map_or(0.0, |t| t.at(standing).own_gap_with(trapped).held)
+    /// robots in front of it, and to what got in since it left: `lag`).
+    pub fn own_gap_held_share(&self, standing: f64, trapped: f64, lag: ReturnLag) -> f64 {
+        self.threading.as_ref().map_or(0.0, |t| {
+            t.at(standing).own_gap_with(trapped, self.lag(lag)).held
+        })
+    }
+
+    /// Whether own-gap returns meet the gap as the arrivals meanwhile left
+    /// it (`Options::gap_fills`, the foot-bot's).
+    pub fn gap_fills(&self) -> bool {
+        self.scenes.gap_fills && self.threading.is_some()
+    }
+
+    /// `lag` if the gap fills meanwhile, else the gap as its robot left it.
+    fn lag(&self, lag: ReturnLag) -> ReturnLag {
+        if self.scenes.gap_fills {
+            lag
+        } else {
+            ReturnLag::NONE
+        }
     }
 
     /// The chance that an arrival landing `offset` metres along the rim
@@ -546,10 +569,12 @@ impl Encounters {
     /// Avoidances of one robot arriving at the rim by the gap it left
     /// through: that gap is open (the robot went out through it), so the
     /// crowd never traps it, and it is blocked as often as an arrival that
-    /// lands in an open gap: the sliding share given no trap.
-    pub fn per_own_gap_arrival(&self, standing: f64, trapped: f64) -> f64 {
+    /// lands in an open gap: the sliding share given no trap. The
+    /// foot-bot's from `threading`, `lag` arrivals having got in since it
+    /// left.
+    pub fn per_own_gap_arrival(&self, standing: f64, trapped: f64, lag: ReturnLag) -> f64 {
         if let Some(t) = &self.threading {
-            let a = t.at(standing).own_gap_with(trapped);
+            let a = t.at(standing).own_gap_with(trapped, self.lag(lag));
             return (1.0 - a.held) * a.avoidances;
         }
         let crowd = self.rim_crowd(standing, trapped);
@@ -587,7 +612,7 @@ impl Encounters {
     /// `Options::crowd_exit`; `None` without them and for the contact
     /// robot, whose exit is the reflecting rim of `TripLegs::rim_exit`.
     pub fn crowd_exit(&self, standing: f64) -> Option<CrowdExit> {
-        if !self.crowd_exit {
+        if !self.scenes.crowd_exit {
             return None;
         }
         self.threading.as_ref().map(|t| t.at(standing).exit)
@@ -635,20 +660,24 @@ impl Encounters {
 
     /// Avoidances of robots leaving the nest (`from_rim` and `from_start`
     /// of them) and arriving at its rim (`at_crowd` at a point of the
-    /// crowd, `by_own_gap` by the gap they left through), with `standing`
+    /// crowd, `by_own_gap` by the gap they left through: how many, and
+    /// how many arrivals got in since they left), with `standing`
     /// robots on the rim and `trapped` in its pockets (whose own avoidances
     /// are [`Encounters::trapped_rate`] per second).
     pub fn at_nest(
         &self,
         (from_rim, from_start): (f64, f64),
-        (at_crowd, by_own_gap): (f64, f64),
+        (at_crowd, by_own_gap): (f64, &[(f64, ReturnLag)]),
         standing: f64,
         trapped: f64,
     ) -> f64 {
         self.per_rim_departure(standing) * from_rim
             + self.exit_start * from_start * standing
             + self.per_arrival(standing, trapped) * at_crowd
-            + self.per_own_gap_arrival(standing, trapped) * by_own_gap
+            + by_own_gap
+                .iter()
+                .map(|&(n, lag)| n * self.per_own_gap_arrival(standing, trapped, lag))
+                .sum::<f64>()
     }
 }
 
@@ -704,16 +733,54 @@ mod tests {
         let cfg = Config::from_json(include_str!("../../fixtures/paper-L4.json")).unwrap();
         let laws = TravelLaws::new(&cfg);
         assert!(Encounters::new(&cfg, &laws).crowd_exit(8.0).is_none());
-        let enc = Encounters::with_crowd_exit(&cfg, &laws, true);
+        let exits = Scenes {
+            crowd_exit: true,
+            ..Scenes::default()
+        };
+        let enc = Encounters::with_scenes(&cfg, &laws, exits);
         let exit = enc.crowd_exit(8.0).expect("the foot-bot's exit scenes");
         assert_eq!(enc.per_rim_departure(8.0), exit.avoidances);
         assert!(exit.avoidances > 0.5, "{exit:?}");
         let mut contact = cfg.clone();
         contact.sensing = kernel::config::SensingModel::Contact;
         let laws = TravelLaws::new(&contact);
-        assert!(Encounters::with_crowd_exit(&contact, &laws, true)
+        assert!(Encounters::with_scenes(&contact, &laws, exits)
             .crowd_exit(8.0)
             .is_none());
+    }
+
+    /// The gap fills while its robot is away only when asked, and only for
+    /// the foot-bot: then a return after 8 arrivals is held more often than
+    /// one at once; without the option every lag reads the return at once.
+    #[test]
+    fn own_gap_returns_meet_a_filled_gap_only_when_asked() {
+        let cfg = Config::from_json(include_str!("../../fixtures/paper-L4.json")).unwrap();
+        let laws = TravelLaws::new(&cfg);
+        let (at_once, later) = (ReturnLag::NONE, ReturnLag::Counted(8));
+        let plain = Encounters::new(&cfg, &laws);
+        assert!(!plain.gap_fills());
+        assert_eq!(
+            plain.own_gap_held_share(10.0, 0.0, later),
+            plain.own_gap_held_share(10.0, 0.0, at_once)
+        );
+        let fills = Scenes {
+            gap_fills: true,
+            ..Scenes::default()
+        };
+        let enc = Encounters::with_scenes(&cfg, &laws, fills);
+        assert!(enc.gap_fills());
+        let (now, after) = (
+            enc.own_gap_held_share(10.0, 0.0, at_once),
+            enc.own_gap_held_share(10.0, 0.0, later),
+        );
+        assert_eq!(now, plain.own_gap_held_share(10.0, 0.0, at_once));
+        assert!(after > now + 0.15, "{now} -> {after}");
+        let mut contact = cfg.clone();
+        contact.sensing = kernel::config::SensingModel::Contact;
+        let laws = TravelLaws::new(&contact);
+        let enc = Encounters::with_scenes(&contact, &laws, fills);
+        assert!(!enc.gap_fills());
+        assert_eq!(enc.own_gap_held_share(10.0, 0.0, later), 0.0);
     }
 
     #[test]

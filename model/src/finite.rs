@@ -16,6 +16,7 @@ use crate::encounter::Encounters;
 use crate::geometry::{TickPmf, TravelLaws};
 use crate::harvest::Outcome;
 use crate::solver::Feedback;
+use crate::threading::ReturnLag;
 use crate::trip::{Start, TripLegs};
 use kernel::allocation::{
     artm_activity, artm_step, p_sigmoid, p_threshold, rtsm_theta_real, stimulus,
@@ -102,8 +103,10 @@ enum Step {
     /// Reaches the rim by the gap it left through: the contact robot's
     /// crowd never traps it there, the foot-bot's seldom.
     AtOwnGap,
-    /// Enters the nest (back from the rim, or freed from a trap).
+    /// Enters the nest from inside it (T2 ended there).
     Arrive,
+    /// Enters the nest from the rim, freed from a trap.
+    Freed,
 }
 
 /// An arrival trapped at the rim between two standing robots, until one
@@ -121,6 +124,10 @@ struct Robot {
     /// First tick at which a waiting robot may draw.
     eligible: usize,
     first_trip: bool,
+    /// The run's count of arrivals that got in at the rim (other than
+    /// own-gap returns; the freed included) when this robot last left
+    /// (`ReturnLag`).
+    left_at: usize,
 }
 
 /// One finite run's curves, every `stride` ticks.
@@ -396,6 +403,7 @@ pub fn run(cfg: &Config, policy: PolicyKind, setup: &Setup, stride: usize, seed:
             // from the first tick after T1.
             eligible: t1 + 1,
             first_trip: true,
+            left_at: 0,
         })
         .collect();
     // Scheduled state changes by tick: (robot, new state).
@@ -422,6 +430,12 @@ pub fn run(cfg: &Config, policy: PolicyKind, setup: &Setup, stride: usize, seed:
     let (mut credited, mut deviation) = (0u64, 0.0);
     let mut last_departures = (0usize, 0usize);
     let mut leaving: Vec<(usize, Start)> = Vec::new();
+    // Arrivals that got in at the rim so far (other than own-gap returns,
+    // which fill the gap they left; the freed included: they change the
+    // crowd as the threading chain's steps do), and this tick's own-gap
+    // arrivals with the count since each left.
+    let mut got_in = 0usize;
+    let mut own_gap_lags: Vec<(f64, ReturnLag)> = Vec::new();
 
     for k in 1..=steps {
         exiting -= exits_ending[k];
@@ -439,14 +453,16 @@ pub fn run(cfg: &Config, policy: PolicyKind, setup: &Setup, stride: usize, seed:
         let trapped_now = trapped.len();
 
         // Scheduled steps during (t_{k-1}, t_k].
-        let (mut contacts, mut own_gap, mut arrivals) = (0usize, 0usize, 0usize);
+        let (mut contacts, mut arrivals) = (0usize, 0usize);
+        own_gap_lags.clear();
         for (i, step) in std::mem::take(&mut calendar[k]) {
             let to = match step {
                 Step::To(to) => to,
                 Step::AtRim | Step::AtOwnGap => {
                     let own = matches!(step, Step::AtOwnGap);
+                    let lag = ReturnLag::Counted(got_in - robots[i].left_at);
                     if own {
-                        own_gap += 1;
+                        own_gap_lags.push((1.0, lag));
                     } else {
                         contacts += 1;
                     }
@@ -454,7 +470,7 @@ pub fn run(cfg: &Config, policy: PolicyKind, setup: &Setup, stride: usize, seed:
                         (false, _) => 0.0,
                         (true, false) => enc.trapped_share(standing as f64, trapped.len() as f64),
                         (true, true) => {
-                            enc.own_gap_held_share(standing as f64, trapped.len() as f64)
+                            enc.own_gap_held_share(standing as f64, trapped.len() as f64, lag)
                         }
                     };
                     // (No draw where nothing can trap: the contact robot's
@@ -473,6 +489,11 @@ pub fn run(cfg: &Config, policy: PolicyKind, setup: &Setup, stride: usize, seed:
                             continue;
                         }
                     }
+                    got_in += usize::from(!own);
+                    arrival(i, &robots[i], legs.deposit, k, &mut calendar)
+                }
+                Step::Freed => {
+                    got_in += 1;
                     arrival(i, &robots[i], legs.deposit, k, &mut calendar)
                 }
                 Step::Arrive => arrival(i, &robots[i], legs.deposit, k, &mut calendar),
@@ -504,7 +525,7 @@ pub fn run(cfg: &Config, policy: PolicyKind, setup: &Setup, stride: usize, seed:
             ) + enc.trapped_rate(standing as f64) * trapped_now as f64)
             + enc.at_nest(
                 (last_departures.0 as f64, last_departures.1 as f64),
-                (contacts as f64, own_gap as f64),
+                (contacts as f64, &own_gap_lags),
                 standing as f64,
                 trapped_now as f64,
             );
@@ -559,6 +580,7 @@ pub fn run(cfg: &Config, policy: PolicyKind, setup: &Setup, stride: usize, seed:
                 counts[State::Search.index()] += 1;
                 r.state = State::Search;
                 r.first_trip = false;
+                r.left_at = got_in;
                 leaving.push((i, start));
             }
             // The robots that left the rim in this tick race one another
@@ -583,7 +605,7 @@ pub fn run(cfg: &Config, policy: PolicyKind, setup: &Setup, stride: usize, seed:
                 trapped.retain(|t| {
                     let held = t.beside.contains(&i);
                     if held {
-                        calendar[(k + 1).min(horizon)].push((t.robot, Step::Arrive));
+                        calendar[(k + 1).min(horizon)].push((t.robot, Step::Freed));
                     }
                     !held
                 });

@@ -18,6 +18,7 @@ use crate::future::Future;
 use crate::geometry::TravelLaws;
 use crate::harvest::{self, Traffic};
 use crate::steady::Steady;
+use crate::threading::ReturnLag;
 use crate::trip::{Start, TripKernels, TripLegs};
 use kernel::allocation::{artm_activity, p_sigmoid, p_threshold, rtsm_theta_real, stimulus};
 use kernel::world::State;
@@ -45,6 +46,13 @@ pub struct Options {
     /// off, by the reflecting rim. Off by default: on the design it trades
     /// trip success and V_f for E_e and m_v (13.6).
     pub crowd_exit: bool,
+    /// The foot-bot's returns by the gap they left through meet it as the
+    /// arrivals while they were away left it (`threading::ReturnLag`,
+    /// docs/model.md 13.2 "The gap meanwhile"); off, as it was when they
+    /// left. Off by default: on the design it gains occupancy, E_e and m_v
+    /// cells, on the paper fixtures it holds four times the kernel's
+    /// own-gap returns (13.6).
+    pub gap_fills: bool,
 }
 
 impl Default for Options {
@@ -55,6 +63,7 @@ impl Default for Options {
             congestion: true,
             food_spread: false,
             crowd_exit: false,
+            gap_fills: false,
         }
     }
 }
@@ -70,6 +79,10 @@ pub struct Feedback {
     /// trapped in its pockets.
     pub standing: f64,
     pub trapped: f64,
+    /// The arrivals that get in at the rim while a robot that comes back
+    /// by its own gap is away (the mean of a Poisson count): its gap may
+    /// be filled by then (`threading::ReturnLag`).
+    pub own_gap_lag: f64,
 }
 
 /// Fixed-point iterations for the self-consistent sighting rate, and the
@@ -91,10 +104,13 @@ pub struct Rates {
     /// rim (s), self-consistent.
     pub arrival_delay_s: f64,
     /// Share of the deliveries that come home by the gap they left
-    /// through, past no crowd (docs/model.md §13.2).
+    /// through (docs/model.md §13.2), and the share of those held at the
+    /// rim, the gap having changed while they were away
+    /// (`threading::ReturnLag`; the contact robot's never).
     pub own_gap_share: f64,
-    /// Share of arrivals at the rim trapped there, and their mean stay
-    /// (s), in the steady state (`steady`).
+    pub own_gap_held: f64,
+    /// Share of arrivals at the rim trapped there (own-gap returns
+    /// included), and their mean stay (s), in the steady state (`steady`).
     pub trapped_share: f64,
     pub trap_s: f64,
     /// Fixed-point iterations it took.
@@ -260,7 +276,11 @@ impl WaitPool {
 /// updated values until they stop changing (a damped fixed point).
 pub fn solve(cfg: &Config, policy: PolicyKind, opts: Options) -> Solution {
     let laws = TravelLaws::new(cfg);
-    let enc = Encounters::with_crowd_exit(cfg, &laws, opts.crowd_exit);
+    let scenes = crate::threading::Scenes {
+        crowd_exit: opts.crowd_exit,
+        gap_fills: opts.gap_fills,
+    };
+    let enc = Encounters::with_scenes(cfg, &laws, scenes);
     let dt = cfg.control_period;
     let mut fb = Feedback::default();
     let mut iterations = 0;
@@ -281,6 +301,7 @@ pub fn solve(cfg: &Config, policy: PolicyKind, opts: Options) -> Solution {
         if opts.congestion {
             next.standing = steady.standing;
             next.trapped = steady.trapped;
+            next.own_gap_lag = steady.own_gap_lag;
         }
         let change = ((next.traffic.departures - fb.traffic.departures)
             / steady.departures.max(1e-9))
@@ -296,6 +317,7 @@ pub fn solve(cfg: &Config, policy: PolicyKind, opts: Options) -> Solution {
             },
             standing: mix(fb.standing, next.standing),
             trapped: mix(fb.trapped, next.trapped),
+            own_gap_lag: mix(fb.own_gap_lag, next.own_gap_lag),
         };
         if change <= TOLERANCE {
             break;
@@ -368,6 +390,8 @@ fn integrate(
     let own_gap: f64 = from_rim.loaded_own_gap.iter().sum();
     let loaded: f64 = from_rim.loaded_at_rim.iter().sum();
     let at_rim = loaded + from_rim.empty_at_rim.iter().sum::<f64>();
+    let own_gap_lag = ReturnLag::Poisson(fb.own_gap_lag);
+    let own_gap_held = enc.own_gap_held_share(fb.standing, fb.trapped, own_gap_lag);
     let mut sol = Solution {
         times: Vec::with_capacity(outputs),
         occupancy: Default::default(),
@@ -389,8 +413,14 @@ fn integrate(
             find_rate_second_leg: legs.search.second_leg_rate,
             arrival_delay_s: enc.sliding_s(fb.standing, fb.trapped, side_step_cycle(cfg)),
             own_gap_share: own_gap / loaded.max(1e-12),
-            trapped_share: enc.trapped_share(fb.standing, fb.trapped)
-                * (1.0 - own_gap / at_rim.max(1e-12)),
+            own_gap_held,
+            trapped_share: if enc.gap_fills() {
+                (enc.trapped_share(fb.standing, fb.trapped) * (at_rim - own_gap)
+                    + own_gap_held * own_gap)
+                    / at_rim.max(1e-12)
+            } else {
+                enc.trapped_share(fb.standing, fb.trapped) * (1.0 - own_gap / at_rim.max(1e-12))
+            },
             trap_s: 0.0,
             iterations: 1,
             trip_success: from_rim.success(),
@@ -435,6 +465,12 @@ fn integrate(
     // robots depositing, by tick of arrival mod the deposit time.
     let (mut trapped_loaded, mut trapped_empty) = (0.0, 0.0);
     let mut depositing = vec![0.0; legs.deposit.max(1)];
+    // The arrivals that got in at the rim over the last own-gap trip (its
+    // mean length in ticks): those an own-gap return finds in its gap's
+    // place, in expectation (`threading::ReturnLag`).
+    let own_gap_ticks = from_rim.own_gap_length().round() as usize;
+    let mut got_in = vec![0.0; own_gap_ticks.max(1)];
+    let mut got_in_window = 0.0f64;
 
     for k in 1..=steps {
         // (t_{k-1}, t_k]: costs, avoidances, arrivals, credits.
@@ -445,9 +481,10 @@ fn integrate(
         let waiting_on_rim = (n_wait - lattice).max(0.0);
         let standing = waiting_on_rim + depositing.iter().sum::<f64>();
         let trapped = trapped_loaded + trapped_empty;
+        let lag = ReturnLag::Poisson(got_in_window.max(0.0));
         let contacts = (
             now_[LOADED_AT_RIM] + now_[EMPTY_AT_RIM],
-            now_[LOADED_OWN_GAP],
+            &[(now_[LOADED_OWN_GAP], lag)][..],
         );
         let avoid = dt * enc.rate(before[MOBILE], before[SEARCHING], before[EXITING], standing)
             + enc.at_nest((last.rim, last.start), contacts, standing, trapped)
@@ -470,7 +507,7 @@ fn integrate(
         // An arrival by its own gap is never trapped by the contact robot's
         // crowd; the foot-bot's is, less often (`threading`).
         let p_own = if opts.congestion {
-            enc.own_gap_held_share(standing, trapped)
+            enc.own_gap_held_share(standing, trapped, lag)
         } else {
             0.0
         };
@@ -489,6 +526,15 @@ fn integrate(
             std::mem::replace(&mut depositing[slot], to_deposit)
         };
         let arriving = to_deposit + empty_home;
+        if own_gap_ticks > 0 {
+            let slot = k % own_gap_ticks;
+            // An own-gap return fills the gap it left; the crowd changes
+            // by the others (and the freed), as the chain's steps change it.
+            let rim_in = (1.0 - p_trap) * (now_[LOADED_AT_RIM] + now_[EMPTY_AT_RIM])
+                + free_loaded
+                + free_empty;
+            got_in_window += rim_in - std::mem::replace(&mut got_in[slot], rim_in);
+        }
 
         let active = n_total - n_wait;
         food -= (cfg.robot_cost_per_step * active + cfg.swarm_cost_per_step) / cfg.food_energy;

@@ -13,13 +13,18 @@
 //! two standing robots until one of the N_w waiting ones next to it leaves
 //! (rate 2 D / N_w), so p D_rim N_w / (2 D) robots are trapped on average
 //! (D_rim: the trips that end at the rim, not inside the nest), whatever
-//! D: they are out (they pay) but not on a leg.
+//! D: they are out (they pay) but not on a leg. Those back by the gap they
+//! left through are left free here, unless the gap fills while they are
+//! away (`Options::gap_fills`, the foot-bot's): then they are held with
+//! their own share, which grows with the arrivals that got in meanwhile,
+//! D_rim times their trips' mean length.
 //! This fixes the traffic (trips per second, searchers, standing robots)
 //! that shapes the items' layout and the crowd at the rim, without
 //! integrating the equations: the self-consistent rates are solved for
 //! here, once, and the full equations are integrated once with them.
 
 use crate::encounter::Encounters;
+use crate::threading::ReturnLag;
 use crate::trip::TripKernels;
 use kernel::world::State;
 use kernel::Config;
@@ -45,6 +50,9 @@ pub struct Steady {
     /// by the gap they left through.
     pub rim_arrivals: f64,
     pub own_gap_arrivals: f64,
+    /// The arrivals that get in at the rim while a robot that comes back
+    /// by its own gap is away, on average.
+    pub own_gap_lag: f64,
 }
 
 impl Steady {
@@ -62,21 +70,34 @@ impl Steady {
         let search_time = time_in(State::Search);
         let exit_time = trip.exiting.iter().sum::<f64>() * dt;
         let trip_time = trip.mean_length() * dt;
-        // Trips that end at the rim (not those whose T2 ends inside the nest).
-        // Those back by the gap they left through are never trapped.
+        // Trips that end at the rim (not those whose T2 ends inside the nest),
+        // and of them those back by the gap they left through, and how long
+        // those are away.
         let own_gap = trip.loaded_own_gap.iter().sum::<f64>();
         let at_rim = trip.loaded_at_rim.iter().sum::<f64>() - own_gap
             + trip.empty_at_rim.iter().sum::<f64>();
+        let own_gap_trip = trip.own_gap_length() * dt;
         let at = |d: f64| {
             let mobile = d * mobile_time;
             let depositing = d * trip.success() * cfg.deposit_time;
             let free = (n - mobile - depositing).max(0.0);
             // N_w = free - p N_w at_rim / 2, p at the crowd N_w + depositing:
-            // a contraction (p / 2 < 1), a few rounds converge.
-            let mut waiting = free;
+            // a contraction (p / 2 < 1), a few rounds converge. With the gap
+            // filling meanwhile, own-gap returns are held too, with their
+            // share p_own: - p_own N_w own_gap / 2. The arrivals that change
+            // the crowd while one is away are the others and the freed (as
+            // many as are held), not the own-gap returns (each fills its gap).
+            let (mut waiting, mut lag) = (free, 0.0);
             for _ in 0..100 {
-                let p = enc.trapped_share(waiting + depositing, free - waiting);
-                let next = free / (1.0 + 0.5 * p * at_rim);
+                let (standing, trapped) = (waiting + depositing, free - waiting);
+                let p = enc.trapped_share(standing, trapped);
+                let next = if enc.gap_fills() {
+                    let p_own = enc.own_gap_held_share(standing, trapped, ReturnLag::Poisson(lag));
+                    lag = d * (at_rim + p_own * own_gap) * own_gap_trip;
+                    free / (1.0 + 0.5 * (p * at_rim + p_own * own_gap))
+                } else {
+                    free / (1.0 + 0.5 * p * at_rim)
+                };
                 let done = (next - waiting).abs() < 1e-12;
                 waiting = next;
                 if done {
@@ -93,6 +114,7 @@ impl Steady {
                 trapped: free - waiting,
                 rim_arrivals: d * at_rim,
                 own_gap_arrivals: d * own_gap,
+                own_gap_lag: lag,
             }
         };
         // Net energy per second at D trips per second: positive while the
@@ -127,7 +149,10 @@ impl Steady {
         enc.rate(self.mobile, self.searching, self.exiting, self.standing)
             + enc.at_nest(
                 (d, 0.0),
-                (self.rim_arrivals, self.own_gap_arrivals),
+                (
+                    self.rim_arrivals,
+                    &[(self.own_gap_arrivals, ReturnLag::Poisson(self.own_gap_lag))],
+                ),
                 self.standing,
                 self.trapped,
             )

@@ -21,6 +21,16 @@
 //! trapped pool). For those that get in: the time beyond driving straight
 //! in, and the avoidances; for the held: avoidances per second.
 //!
+//! **The gap meanwhile** (with `Options::gap_fills`, under trial). A robot
+//! is away for a whole trip before it comes back by its gap, and meanwhile
+//! other arrivals get in, where they stop, and others leave: its gap may
+//! be filled by the time it is back. So each departure measured also comes
+//! back after 1, 2, 4 and 8 further chain steps (`RETURN_LAGS`), the
+//! landing still between the neighbours it left, the crowd as the chain
+//! has it then; the solver and the finite version read the outcome at the
+//! arrivals that got in since the robot left ([`ReturnLag`]). Without the
+//! option every lag reads the return at once.
+//!
 //! **The trapped in front.** Held robots do not go away: they bounce in
 //! front of the crowd until a neighbour leaves, and a robot coming back by
 //! the gap it left through meets them there (the uniform arrivals are held
@@ -43,6 +53,7 @@ use kernel::scene::{rim_arrival, rim_capture, rim_exit, Arrival, RimCapture, Rim
 use kernel::Config;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
 use std::f64::consts::TAU;
 
 /// Where arrivals start beyond the rim (m): past the rim band, so their
@@ -62,6 +73,14 @@ const SEED: u64 = 0x7468_7265_6164;
 /// stream of their own, so the chain and its other arrivals are as they
 /// were without them.
 const TRAPPED_SEED: u64 = 0x0074_7261_7070_6564;
+/// The chain steps (arrivals that get in, and departures) between a
+/// departure and its return by its own gap at which the return is
+/// measured; the outcome is linear between them and the last one's
+/// beyond.
+pub const RETURN_LAGS: [usize; 5] = [0, 1, 2, 4, 8];
+/// The returns after a lag draw from a stream of their own, so the chain
+/// and its other arrivals are as they were without them.
+const RETURN_SEED: u64 = 0x7265_7475_726e;
 /// How many held robots stand in front of the crowd in the own-gap
 /// arrivals' runs with trapped robots (level 0 is the plain own gap).
 pub const TRAPPED_LEVELS: [usize; 4] = [1, 2, 4, 8];
@@ -144,24 +163,72 @@ fn mix_each<const Q: usize>(a: &[f64; Q], b: &[f64; Q], w: f64) -> [f64; Q] {
     std::array::from_fn(|j| a[j] * (1.0 - w) + b[j] * w)
 }
 
+/// Own-gap returns after one lag: without held robots in front of the
+/// crowd, and with [`TRAPPED_LEVELS`] of them (the mean number present,
+/// and what became of them).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct OwnGap {
+    pub plain: Outcome,
+    pub trapped: [(f64, Outcome); TRAPPED_LEVELS.len()],
+}
+
+impl OwnGap {
+    fn mix(self, o: OwnGap, w: f64) -> OwnGap {
+        OwnGap {
+            plain: self.plain.mix(o.plain, w),
+            trapped: mix_levels(self.trapped, &o.trapped, w, Outcome::mix),
+        }
+    }
+
+    /// With `trapped` held robots in front of the crowd (`with_held`).
+    fn with(&self, trapped: f64) -> Outcome {
+        with_held(self.plain, &self.trapped, trapped, Outcome::mix)
+    }
+}
+
+/// How many arrivals got in at the rim between a robot's departure and
+/// its return by the gap it left through: counted (the finite version
+/// knows), or Poisson with a mean (the rate equations and the steady
+/// state: the arrivals' rate times the own-gap trips' mean length).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ReturnLag {
+    Counted(usize),
+    Poisson(f64),
+}
+
+impl ReturnLag {
+    /// No arrival meanwhile: the gap as the robot left it.
+    pub const NONE: ReturnLag = ReturnLag::Counted(0);
+}
+
+/// The scenes measured under trial, beside those always measured.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Scenes {
+    /// Departures with nothing in view ([`CrowdExit`];
+    /// `Options::crowd_exit`).
+    pub crowd_exit: bool,
+    /// Own-gap returns after [`RETURN_LAGS`] chain steps
+    /// (`Options::gap_fills`); without them every lag reads the return at
+    /// once.
+    pub gap_fills: bool,
+}
+
 /// What arrivals meet with a given number of robots standing: those from
 /// a uniform bearing, and those coming back by the gap they left through
-/// (a bearing uniform between its two neighbours, the crowd otherwise as
-/// it was).
+/// (a bearing uniform between its two neighbours, the crowd as the chain
+/// has it [`RETURN_LAGS`] steps after it left).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct AtCrowd {
     pub uniform: Outcome,
-    pub own_gap: Outcome,
-    /// The own-gap arrivals with [`TRAPPED_LEVELS`] held robots in front
-    /// of the crowd: the mean number present, and what became of them.
-    pub own_gap_trapped: [(f64, Outcome); TRAPPED_LEVELS.len()],
+    /// By lag ([`RETURN_LAGS`]).
+    pub own_gap: [OwnGap; RETURN_LAGS.len()],
     /// A capture of an item in view by a robot leaving this crowd, and
     /// the same with [`TRAPPED_LEVELS`] held robots in front of the crowd
     /// (the mean number present, and the delay).
     pub capture: CaptureDelay,
     pub capture_trapped: [(f64, CaptureDelay); TRAPPED_LEVELS.len()],
     /// A departure with nothing in view leaving through this crowd (when
-    /// measured: `Threading::new`'s `exits`).
+    /// measured: [`Scenes::crowd_exit`]).
     pub exit: CrowdExit,
 }
 
@@ -231,9 +298,39 @@ impl AtCrowd {
     }
 
     /// The own-gap outcome with `trapped` held robots in front of the
-    /// crowd (`with_held`).
-    pub fn own_gap_with(&self, trapped: f64) -> Outcome {
-        with_held(self.own_gap, &self.own_gap_trapped, trapped, Outcome::mix)
+    /// crowd (`with_held`), `lag` arrivals having got in since the robot
+    /// left.
+    pub fn own_gap_with(&self, trapped: f64, lag: ReturnLag) -> Outcome {
+        match lag {
+            ReturnLag::Counted(n) => self.own_gap_after(n).with(trapped),
+            ReturnLag::Poisson(mean) => {
+                let last = RETURN_LAGS[RETURN_LAGS.len() - 1];
+                // P(L = n) for n < last, then the tail, mixed in turn: each
+                // step's weight is its share of the mass so far.
+                let (mut mixed, mut mass, mut p) = (Outcome::default(), 0.0f64, (-mean).exp());
+                for n in 0..=last {
+                    let w = if n == last { (1.0 - mass).max(0.0) } else { p };
+                    if mass + w > 0.0 {
+                        mixed = mixed.mix(self.own_gap_after(n).with(trapped), w / (mass + w));
+                    }
+                    mass += w;
+                    p *= mean / (n + 1) as f64;
+                }
+                mixed
+            }
+        }
+    }
+
+    /// The own-gap returns after `n` chain steps: linear between the
+    /// lags measured, the last one's beyond.
+    fn own_gap_after(&self, n: usize) -> OwnGap {
+        let j = RETURN_LAGS.partition_point(|&l| l <= n);
+        if j == RETURN_LAGS.len() || RETURN_LAGS[j - 1] == n {
+            return self.own_gap[j - 1];
+        }
+        let (lo, hi) = (RETURN_LAGS[j - 1], RETURN_LAGS[j]);
+        let w = (n - lo) as f64 / (hi - lo) as f64;
+        self.own_gap[j - 1].mix(self.own_gap[j], w)
     }
 }
 
@@ -312,12 +409,17 @@ impl Tally {
 }
 
 impl Threading {
-    /// The scenes at every crowd size; the departures with nothing in
-    /// view ([`CrowdExit`]) only if `exits` (`Options::crowd_exit`).
-    pub fn new(cfg: &Config, exits: bool) -> Self {
+    /// The scenes at every crowd size, those under trial as `scenes` asks.
+    /// The crowd sizes run in parallel on the current rayon pool: each has
+    /// its own seeded streams, so the result does not depend on the
+    /// threads.
+    pub fn new(cfg: &Config, scenes: Scenes) -> Self {
         let most = cfg.n_robots.saturating_sub(1);
         Self {
-            by_crowd: (0..=most).map(|n| at_crowd(cfg, n, exits)).collect(),
+            by_crowd: (0..=most)
+                .into_par_iter()
+                .map(|n| at_crowd(cfg, n, scenes))
+                .collect(),
         }
     }
 
@@ -330,11 +432,9 @@ impl Threading {
         let w = u - i as f64;
         let capture_trapped =
             mix_levels(a.capture_trapped, &b.capture_trapped, w, CaptureDelay::mix);
-        let own_gap_trapped = mix_levels(a.own_gap_trapped, &b.own_gap_trapped, w, Outcome::mix);
         AtCrowd {
             uniform: a.uniform.mix(b.uniform, w),
-            own_gap: a.own_gap.mix(b.own_gap, w),
-            own_gap_trapped,
+            own_gap: std::array::from_fn(|l| a.own_gap[l].mix(b.own_gap[l], w)),
             capture: a.capture.mix(b.capture, w),
             capture_trapped,
             exit: a.exit.mix(b.exit, w),
@@ -363,23 +463,42 @@ fn rods(cfg: &Config, rng: &mut ChaCha8Rng, n: usize, ring: f64) -> Vec<Vec2> {
         .collect()
 }
 
-/// A bearing uniform (by `u` in [0, 1)) between the two neighbours of
-/// the spot `left` was vacated from: a landing in the gap it left through,
-/// anywhere between the same two centres (docs/model.md §13.2). With fewer
-/// than two neighbours, anywhere.
-fn within_own_gap(cfg: &Config, crowd: &[Vec2], left: Vec2, u: f64) -> f64 {
-    let c = Vec2::from(cfg.nest_center());
-    let bearing = |p: Vec2| (p - c).y.atan2((p - c).x);
-    let home = bearing(left);
-    if crowd.len() < 2 {
-        return home + TAU * u;
+/// The gap the spot `left` was vacated from: the bearings between its two
+/// neighbours, as (first, width), where a robot coming back by the gap it
+/// left through lands, anywhere between the same two centres
+/// (docs/model.md §13.2). With fewer than two neighbours, anywhere.
+#[derive(Clone, Copy)]
+struct Gap {
+    first: f64,
+    width: f64,
+}
+
+impl Gap {
+    fn left_from(cfg: &Config, crowd: &[Vec2], left: Vec2) -> Gap {
+        let c = Vec2::from(cfg.nest_center());
+        let bearing = |p: Vec2| (p - c).y.atan2((p - c).x);
+        let home = bearing(left);
+        if crowd.len() < 2 {
+            return Gap {
+                first: home,
+                width: TAU,
+            };
+        }
+        // Angles of the others from the vacated spot, counter-clockwise in
+        // (0, 2 pi): the nearest on each side bound the gap.
+        let ahead = |p: &Vec2| (bearing(*p) - home).rem_euclid(TAU);
+        let next = crowd.iter().map(ahead).fold(TAU, f64::min);
+        let previous = crowd.iter().map(ahead).fold(0.0, f64::max) - TAU;
+        Gap {
+            first: home + previous,
+            width: next - previous,
+        }
     }
-    // Angles of the others from the vacated spot, counter-clockwise in
-    // (0, 2 pi): the nearest on each side bound the gap.
-    let ahead = |p: &Vec2| (bearing(*p) - home).rem_euclid(TAU);
-    let next = crowd.iter().map(ahead).fold(TAU, f64::min);
-    let previous = crowd.iter().map(ahead).fold(0.0, f64::max) - TAU;
-    home + previous + (next - previous) * u
+
+    /// The bearing a share `u` in [0, 1) across it.
+    fn at(&self, u: f64) -> f64 {
+        self.first + self.width * u
+    }
 }
 
 /// Up to `k` of the `held` spots (latest first) that overlap neither the
@@ -418,6 +537,26 @@ fn item_in_view(cfg: &Config, at: Vec2, rng: &mut ChaCha8Rng) -> Vec2 {
     // A camera that barely reaches past the rim: the nearest such ground.
     let out = (at - c) / (at - c).norm();
     c + out * (clear + 1e-6)
+}
+
+/// Own-gap returns after one lag, without and with held robots in front
+/// ([`TRAPPED_LEVELS`]: how many were present, and the tally).
+#[derive(Default)]
+struct ReturnTally {
+    plain: Tally,
+    trapped: [(usize, Tally); TRAPPED_LEVELS.len()],
+}
+
+impl ReturnTally {
+    fn outcome(&self) -> OwnGap {
+        OwnGap {
+            plain: self.plain.outcome(),
+            trapped: std::array::from_fn(|j| {
+                let (present, tally) = &self.trapped[j];
+                (*present as f64 / ARRIVALS as f64, tally.outcome())
+            }),
+        }
+    }
 }
 
 /// The crowd and one more robot.
@@ -512,35 +651,92 @@ fn with_first(first: Vec2, crowd: &[Vec2]) -> Vec<Vec2> {
         .collect()
 }
 
+/// A loaded robot arriving from `START` beyond the rim at `bearing`,
+/// heading for the centre, followed for `HORIZON` (`None` if the scene
+/// cannot be set).
+fn arrive(cfg: &Config, crowd: &[Vec2], bearing: f64, seed: u64) -> Option<Arrival> {
+    let start = on_circle(cfg, cfg.nest_radius + START, bearing);
+    rim_arrival(cfg, crowd, start, HORIZON, seed).ok()
+}
+
+/// A robot back by its own `gap` at the `crowd`: plainly (its bearing
+/// and seed `plain`), then with the first 1, 2, 4, 8 of the `held` robots
+/// standing in front (bearings and seeds from `levels`; a level with no
+/// more of them than the one below is the same setting and takes that
+/// arrival instead of a run).
+fn measure_return(
+    cfg: &Config,
+    crowd: &[Vec2],
+    held: &[Vec2],
+    gap: Gap,
+    plain: (f64, u64),
+    levels: &mut ChaCha8Rng,
+    tally: &mut ReturnTally,
+) {
+    let straight_s = (START + arrival_depth(cfg)) / cfg.robot_speed;
+    let first = arrive(cfg, crowd, gap.at(plain.0), plain.1);
+    if let Some(a) = &first {
+        tally.plain.add(a, straight_s);
+    }
+    let most = TRAPPED_LEVELS[TRAPPED_LEVELS.len() - 1];
+    let front = in_front(cfg, crowd, held, most);
+    let mut below: (usize, Option<Arrival>) = (0, first);
+    for (&k, (present, level)) in TRAPPED_LEVELS.iter().zip(&mut tally.trapped) {
+        let n = k.min(front.len());
+        *present += n;
+        if n != below.0 {
+            let scene: Vec<Vec2> = crowd.iter().chain(&front[..n]).copied().collect();
+            let bearing = gap.at(levels.random());
+            below = (n, arrive(cfg, &scene, bearing, levels.random()));
+        }
+        if let Some(a) = &below.1 {
+            level.add(a, straight_s);
+        }
+    }
+}
+
+/// A departure's return by its own gap, due after some chain steps.
+struct Due {
+    step: usize,
+    lag: usize,
+    gap: Gap,
+}
+
 /// The chain at `standing + 1` robots: each step one leaves at random,
 /// so `standing` stand when the arrivals come (measured as it leaves: for
-/// an item in view, and, if `exits_measured`, with nothing in view); it
-/// comes back by its gap (measured, the crowd unchanged, then again with
-/// held robots in front), then arrivals from uniform bearings until one
-/// gets in (measured, each), which stays where it stopped.
-fn at_crowd(cfg: &Config, standing: usize, exits_measured: bool) -> AtCrowd {
+/// an item in view, and, with `scenes.crowd_exit`, with nothing in view);
+/// it comes back by its gap (measured, the crowd unchanged, then again
+/// with held robots in front, and, with `scenes.gap_fills`, so again after
+/// each lag of [`RETURN_LAGS`] but the first), then arrivals from uniform
+/// bearings until one gets in (measured, each), which stays where it
+/// stopped. The chain runs on past the measured steps until the last
+/// lagged return is in.
+fn at_crowd(cfg: &Config, standing: usize, scenes: Scenes) -> AtCrowd {
     let mut rng = ChaCha8Rng::seed_from_u64(SEED ^ standing as u64);
     let mut trapped_rng = ChaCha8Rng::seed_from_u64(TRAPPED_SEED ^ standing as u64);
     let mut capture_rng = ChaCha8Rng::seed_from_u64(CAPTURE_SEED ^ standing as u64);
     let mut exit_rng = ChaCha8Rng::seed_from_u64(EXIT_SEED ^ standing as u64);
+    let mut return_rng = ChaCha8Rng::seed_from_u64(RETURN_SEED ^ standing as u64);
     let mut exits: (Vec<f64>, f64) = Default::default();
     // Extra seconds and avoidances of the captures, without and with
     // held robots in front (and how many were present).
     let mut captures: CaptureRuns = Default::default();
     let mut held: Vec<Vec2> = Vec::new();
-    let mut with_trapped: [(usize, Tally); TRAPPED_LEVELS.len()] = Default::default();
+    let mut returns: [ReturnTally; RETURN_LAGS.len()] = Default::default();
+    let mut due: Vec<Due> = Vec::new();
     let depth = arrival_depth(cfg);
     let ring = cfg.nest_radius - depth;
     let straight_s = (START + depth) / cfg.robot_speed;
-    let arrive = |crowd: &[Vec2], bearing: f64, seed: u64| {
-        let start = on_circle(cfg, cfg.nest_radius + START, bearing);
-        rim_arrival(cfg, crowd, start, HORIZON, seed).ok()
-    };
     let mut crowd = rods(cfg, &mut rng, standing + 1, ring);
     let burn_in = 2 * standing + 8;
-    let (mut uniform, mut own_gap) = (Tally::default(), Tally::default());
-    for step in 0..burn_in + ARRIVALS {
-        let measured = step >= burn_in;
+    let longest = if scenes.gap_fills {
+        RETURN_LAGS[RETURN_LAGS.len() - 1]
+    } else {
+        0
+    };
+    let mut uniform = Tally::default();
+    for step in 0..burn_in + ARRIVALS + longest {
+        let measured = (burn_in..burn_in + ARRIVALS).contains(&step);
         let left = crowd.swap_remove(rng.random_range(0..crowd.len()));
         if measured {
             let front = in_front(
@@ -550,38 +746,48 @@ fn at_crowd(cfg: &Config, standing: usize, exits_measured: bool) -> AtCrowd {
                 TRAPPED_LEVELS[TRAPPED_LEVELS.len() - 1],
             );
             measure_capture(cfg, &crowd, left, &front, &mut capture_rng, &mut captures);
-            for _ in 0..EXITS_PER_STEP * usize::from(exits_measured) {
+            for _ in 0..EXITS_PER_STEP * usize::from(scenes.crowd_exit) {
                 measure_exit(cfg, &crowd, left, &mut exit_rng, &mut exits);
             }
-        }
-        if measured {
-            let bearing = within_own_gap(cfg, &crowd, left, rng.random());
-            let plain = arrive(&crowd, bearing, rng.random());
-            if let Some(a) = &plain {
-                own_gap.add(a, straight_s);
-            }
-            // Each level stands the first k of the same held robots; a
-            // level with no more of them than the one below is the same
-            // setting and takes that arrival instead of a run.
-            let most = TRAPPED_LEVELS[TRAPPED_LEVELS.len() - 1];
-            let front = in_front(cfg, &crowd, &held, most);
-            let mut below: (usize, Option<Arrival>) = (0, plain);
-            for (&k, (present, tally)) in TRAPPED_LEVELS.iter().zip(&mut with_trapped) {
-                let n = k.min(front.len());
-                *present += n;
-                if n != below.0 {
-                    let scene: Vec<Vec2> = crowd.iter().chain(&front[..n]).copied().collect();
-                    let bearing = within_own_gap(cfg, &crowd, left, trapped_rng.random());
-                    below = (n, arrive(&scene, bearing, trapped_rng.random()));
-                }
-                if let Some(a) = &below.1 {
-                    tally.add(a, straight_s);
-                }
+            let gap = Gap::left_from(cfg, &crowd, left);
+            let plain = (rng.random(), rng.random());
+            measure_return(
+                cfg,
+                &crowd,
+                &held,
+                gap,
+                plain,
+                &mut trapped_rng,
+                &mut returns[0],
+            );
+            let lagged = RETURN_LAGS.iter().enumerate().skip(1);
+            for (j, &lag) in lagged.filter(|_| scenes.gap_fills) {
+                due.push(Due {
+                    step: step + lag,
+                    lag: j,
+                    gap,
+                });
             }
         }
+        // The returns due now meet the crowd as it stands after this
+        // step's departure (`lag` arrivals in since theirs).
+        for d in due.iter().filter(|d| d.step == step) {
+            let plain = (return_rng.random(), return_rng.random());
+            measure_return(
+                cfg,
+                &crowd,
+                &held,
+                d.gap,
+                plain,
+                &mut return_rng,
+                &mut returns[d.lag],
+            );
+        }
+        due.retain(|d| d.step > step);
         let mut stays = left;
         for _ in 0..ATTEMPTS {
-            let Some(a) = arrive(&crowd, rng.random_range(0.0..TAU), rng.random()) else {
+            let bearing = rng.random_range(0.0..TAU);
+            let Some(a) = arrive(cfg, &crowd, bearing, rng.random()) else {
                 continue;
             };
             if measured {
@@ -595,11 +801,16 @@ fn at_crowd(cfg: &Config, standing: usize, exits_measured: bool) -> AtCrowd {
         }
         crowd.push(stays);
     }
+    let at_once = returns[0].outcome();
     AtCrowd {
         uniform: uniform.outcome(),
-        own_gap: own_gap.outcome(),
-        own_gap_trapped: with_trapped
-            .map(|(present, tally)| (present as f64 / ARRIVALS as f64, tally.outcome())),
+        own_gap: std::array::from_fn(|j| {
+            if scenes.gap_fills {
+                returns[j].outcome()
+            } else {
+                at_once
+            }
+        }),
         capture: CaptureDelay::from_runs(&captures[0].0, captures[0].1),
         capture_trapped: std::array::from_fn(|j| {
             let (extra, avoidances, present) = &captures[j + 1];
@@ -625,8 +836,8 @@ mod tests {
     /// more of the arrivals (the chain's crowd, 64 arrivals each).
     #[test]
     fn a_fuller_rim_holds_more_arrivals() {
-        let t = Threading::new(&paper(), false);
-        for empty in [t.by_crowd[0].uniform, t.by_crowd[0].own_gap] {
+        let t = Threading::new(&paper(), Scenes::default());
+        for empty in [t.by_crowd[0].uniform, t.by_crowd[0].own_gap[0].plain] {
             assert_eq!(empty.held, 0.0);
             assert_eq!(empty.avoidances, 0.0);
             assert!(empty.extra_s < 0.2, "{empty:?}");
@@ -636,16 +847,20 @@ mod tests {
         assert!(many.held_rate > 0.3 && many.held_rate < 1.0, "{many:?}");
         // Its own gap is open: an arrival there is held less often.
         let own = t.at(10.0);
-        assert!(own.own_gap.held < own.uniform.held, "{own:?}");
+        let at_once = ReturnLag::NONE;
+        assert!(own.own_gap[0].plain.held < own.uniform.held, "{own:?}");
         // Unless held robots stand in front of it: more of them hold more
         // (the levels' mean presence grows, and 8 hold more than none).
-        let present: Vec<f64> = own.own_gap_trapped.iter().map(|l| l.0).collect();
+        let present: Vec<f64> = own.own_gap[0].trapped.iter().map(|l| l.0).collect();
         assert!(present.windows(2).all(|w| w[0] <= w[1]), "{present:?}");
         assert!(present[3] > 3.0, "{present:?}");
-        let (none, eight) = (own.own_gap_with(0.0), own.own_gap_with(present[3]));
-        assert_eq!(none, own.own_gap);
+        let (none, eight) = (
+            own.own_gap_with(0.0, at_once),
+            own.own_gap_with(present[3], at_once),
+        );
+        assert_eq!(none, own.own_gap[0].plain);
         assert!(eight.held > none.held + 0.1, "{none:?} {eight:?}");
-        assert_eq!(own.own_gap_with(1e9), own.own_gap_trapped[3].1);
+        assert_eq!(own.own_gap_with(1e9, at_once), own.own_gap[0].trapped[3].1);
         // A capture leaving an empty rim costs nothing; leaving a crowd
         // with held robots in front of it, more than the crowd alone.
         assert_eq!(t.at(0.0).capture, CaptureDelay::default());
@@ -662,13 +877,75 @@ mod tests {
         assert!(q.windows(2).all(|w| w[0] <= w[1]), "{q:?}");
     }
 
+    /// A robot away while others get in comes back to a gap they may have
+    /// filled: after 8 chain steps it is held more often than at once (64
+    /// returns per lag at a crowd of 10; the held shares' binomial sd is
+    /// below 0.063 each). The lag's reading: measured lags exactly, linear
+    /// between them, the last beyond; a Poisson count of mean 0 is none,
+    /// and a large mean is the last lag.
+    #[test]
+    fn a_gap_fills_while_its_robot_is_away() {
+        let scenes = Scenes {
+            gap_fills: true,
+            ..Scenes::default()
+        };
+        let own = Threading::new(&paper(), scenes).at(10.0);
+        let held = |lag| own.own_gap_with(0.0, lag).held;
+        let (now, later) = (held(ReturnLag::NONE), held(ReturnLag::Counted(8)));
+        assert!(later > now + 0.15, "{now} -> {later}");
+        for (j, &lag) in RETURN_LAGS.iter().enumerate() {
+            assert_eq!(
+                own.own_gap_with(2.0, ReturnLag::Counted(lag)),
+                own.own_gap[j].with(2.0)
+            );
+        }
+        let (two, three, four) = (
+            held(ReturnLag::Counted(2)),
+            held(ReturnLag::Counted(3)),
+            held(ReturnLag::Counted(4)),
+        );
+        assert!((three - 0.5 * (two + four)).abs() < 1e-12);
+        assert_eq!(held(ReturnLag::Counted(1000)), later);
+        assert_eq!(held(ReturnLag::Poisson(0.0)), now);
+        assert!((held(ReturnLag::Poisson(200.0)) - later).abs() < 1e-9);
+        // A Poisson count of mean 2 mixes the lags about 2.
+        let mixed = held(ReturnLag::Poisson(2.0));
+        let (lo, hi) = (now.min(later), now.max(later));
+        assert!(mixed >= lo && mixed <= hi, "{mixed} not in [{lo}, {hi}]");
+    }
+
+    /// The crowd sizes run in parallel, each on its own streams: one
+    /// thread or two give the same scenes.
+    #[test]
+    fn the_scenes_do_not_depend_on_the_threads() {
+        let cfg = paper();
+        let on = |threads: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .expect("a rayon pool")
+                .install(|| {
+                    let every = Scenes {
+                        crowd_exit: true,
+                        gap_fills: true,
+                    };
+                    Threading::new(&cfg, every).by_crowd
+                })
+        };
+        assert_eq!(on(1), on(2));
+    }
+
     /// A departure from an empty rim leaves as the free law says (the
     /// turn, then out at once or across the nest), avoiding nobody; a
     /// fuller rim holds more departures for long, with more avoidances.
     #[test]
     fn a_fuller_rim_holds_more_departures() {
         let cfg = paper();
-        let t = Threading::new(&cfg, true);
+        let scenes = Scenes {
+            crowd_exit: true,
+            ..Scenes::default()
+        };
+        let t = Threading::new(&cfg, scenes);
         let laws = crate::geometry::TravelLaws::new(&cfg);
         // Out at once after the turn (`exit_rim`'s tick 0), or the turn
         // and a crossing.

@@ -13,6 +13,7 @@ use crate::encounter::{reflection_turn_s, side_step_cycle, Encounters};
 use crate::geometry::{arrival_depth, TickPmf, TravelLaws};
 use crate::harvest::{InView, Layout, Outcome, SearchHazard};
 use crate::solver::Feedback;
+use crate::threading::ReturnLag;
 use kernel::world::State;
 use kernel::Config;
 
@@ -312,7 +313,8 @@ impl TripLegs {
         // (docs/model.md §13.2); the in-view ones include the depth already.
         let cycle = side_step_cycle(cfg);
         let sliding_s = enc.sliding_s(fb.standing, fb.trapped, cycle);
-        let own_gap_s = enc.own_gap_sliding_s(fb.standing, fb.trapped, cycle);
+        let lag = ReturnLag::Poisson(fb.own_gap_lag);
+        let own_gap_s = enc.own_gap_sliding_s(fb.standing, fb.trapped, lag, cycle);
         let exit_rim = Self::rim_exit(cfg, laws, enc, fb.standing);
         let layout = Layout::with_exit(cfg, laws, fb.traffic, &exit_rim);
         let mut in_view = InView::new(cfg, &layout);
@@ -789,12 +791,20 @@ impl TripKernels {
 
     /// Mean trip length in ticks (departure to Wait).
     pub fn mean_length(&self) -> f64 {
-        self.to_wait
-            .iter()
-            .enumerate()
-            .map(|(a, p)| a as f64 * p)
-            .sum()
+        mean_age(&self.to_wait)
     }
+
+    /// Mean ticks from departure to the rim of the trips that come home by
+    /// the gap they left through (0 if none do).
+    pub fn own_gap_length(&self) -> f64 {
+        let share: f64 = self.loaded_own_gap.iter().sum();
+        mean_age(&self.loaded_own_gap) / share.max(1e-12)
+    }
+}
+
+/// sum_a a p(a) of a law by age in ticks.
+fn mean_age(p: &[f64]) -> f64 {
+    p.iter().enumerate().map(|(a, p)| a as f64 * p).sum()
 }
 
 #[cfg(test)]
