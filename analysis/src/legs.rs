@@ -10,7 +10,9 @@
 //! trips that brought an item and on those that did not; and where each
 //! delivery meets the rim band, as the arc along the rim from the point
 //! where its trip left the nest (the trip's first outward crossing of the
-//! rim), with how long the band held it and its avoidances there; and how
+//! rim), with how long the band held it and its avoidances there, and, for
+//! those home by their own gap, whether another robot got in at the exit
+//! point while they were away and how many got in anywhere; and how
 //! often a departure from the rim avoids within 3 s of leaving, by whether
 //! its first drive points outwards or inwards; and the search by phase
 //! (in the nest and its band, on the outward leg, after the first wall:
@@ -41,6 +43,15 @@ const LANDING_BINS: [f64; 3] = [0.15, 0.30, 0.45];
 
 /// A delivery held in the rim band longer than this (s) counts as held.
 const HELD_S: f64 = 20.0;
+
+/// Deliveries that meet the rim band within this arc (m) of where their
+/// trip left the nest (the first two `LANDING_BINS`) come home by their
+/// own gap, as the model's own-gap returns do.
+const OWN_GAP_ARC: f64 = 0.30;
+
+/// A robot that stops within this far (m) inside the rim stands on the
+/// ring (the foot-bot's stop at 0.063 m, with room to spare).
+const RING_DEPTH: f64 = 0.15;
 
 /// A searcher whose centre comes this close to a wall (m) has met it: the
 /// foot-bot's front rays reach 0.185 m from its centre, so it is turning
@@ -114,6 +125,14 @@ struct Tally {
     band_deliveries: u64,
     held: u64,
     held_s: f64,
+    /// Deliveries home by their own gap (`OWN_GAP_ARC`), by whether
+    /// another robot got in within a body width (arc 2r) of their exit
+    /// point while they were away ([not, filled]), and of them those held
+    /// over `HELD_S`; and the arrivals that got in anywhere at the rim
+    /// meanwhile, summed (the kernel's `model::threading::ReturnLag`).
+    own_gap: [u64; 2],
+    own_gap_held: [u64; 2],
+    own_gap_lag: u64,
 }
 
 /// A departure that avoids within this long (s) of leaving counts as
@@ -158,6 +177,11 @@ impl Tally {
         self.band_deliveries += o.band_deliveries;
         self.held += o.held;
         self.held_s += o.held_s;
+        for k in 0..2 {
+            self.own_gap[k] += o.own_gap[k];
+            self.own_gap_held[k] += o.own_gap_held[k];
+        }
+        self.own_gap_lag += o.own_gap_lag;
         for (a, b) in self.landings.iter_mut().zip(&o.landings) {
             a.count += b.count;
             a.band_s += b.band_s;
@@ -174,10 +198,10 @@ struct Trip {
     loaded: bool,
     search_in_nest: f64,
     length: f64,
-    /// The bearing (from the nest centre) where the search first crossed
-    /// the rim outwards; and the time and bearing at which the delivery
-    /// entered the rim band, with its avoidances there since.
-    exit: Option<f64>,
+    /// The time and bearing (from the nest centre) where the search first
+    /// crossed the rim outwards; and the time and bearing at which the
+    /// delivery entered the rim band, with its avoidances there since.
+    exit: Option<(f64, f64)>,
     entry: Option<(f64, f64)>,
     band_avoid: u64,
     /// A trip from the rim (the robot stood within `RIM_BAND` inside it):
@@ -361,6 +385,11 @@ struct LegSink {
     /// capture's start.
     departed: Vec<f64>,
     capture: Vec<Option<CaptureStart>>,
+    /// Arrivals that got in at the rim (entered Deposit, or Wait from
+    /// Return, on the ring): time, bearing, robot.
+    got_in: Vec<(f64, f64, usize)>,
+    /// The angle (rad) a body width spans on the rim.
+    body_angle: f64,
 }
 
 impl LegSink {
@@ -380,6 +409,8 @@ impl LegSink {
             last_grab: None,
             departed: vec![0.0; cfg.n_robots],
             capture: vec![None; cfg.n_robots],
+            got_in: Vec::new(),
+            body_angle: 2.0 * cfg.robot_radius / cfg.nest_radius,
         }
     }
 
@@ -407,7 +438,7 @@ impl LegSink {
                 // Inside at the start, out by the end: the outward root.
                 if let Some((t1, t2)) = within(centre, s.p0, s.v, rim) {
                     if t1 <= 0.0 && t2 >= 0.0 && t2 < dur {
-                        trip.exit = Some(bearing(centre, s.p0, s.v, t2));
+                        trip.exit = Some((s.t0 + t2, bearing(centre, s.p0, s.v, t2)));
                     }
                 }
             }
@@ -428,8 +459,25 @@ impl LegSink {
                         tally.held_s += s.t0 - t;
                     }
                 }
-                if let (Some(exit), Some((t, at))) = (trip.exit, trip.entry) {
+                if let (Some((left, exit)), Some((t, at))) = (trip.exit, trip.entry) {
                     let arc = rim * kernel::heading::wrap(at - exit).abs();
+                    if arc < OWN_GAP_ARC {
+                        // Who got in at the rim while it was away, and
+                        // whether one did at its exit point.
+                        let meanwhile = self
+                            .got_in
+                            .iter()
+                            .filter(|g| g.2 != s.robot && g.0 > left && g.0 < s.t0);
+                        let (mut lag, mut filled) = (0, false);
+                        for g in meanwhile {
+                            lag += 1;
+                            filled |= kernel::heading::wrap(g.1 - exit).abs() < self.body_angle;
+                        }
+                        let tally = &mut self.tally;
+                        tally.own_gap[usize::from(filled)] += 1;
+                        tally.own_gap_held[usize::from(filled)] += u64::from(s.t0 - t > HELD_S);
+                        tally.own_gap_lag += lag;
+                    }
                     let bin = LANDING_BINS.iter().filter(|b| arc >= **b).count();
                     let l = &mut self.tally.landings[bin];
                     l.count += 1;
@@ -535,6 +583,18 @@ impl LegSink {
                 self.tally.trip_time_failed += t.length;
             }
             *trip = Trip::default();
+        }
+        // Got in at the rim: on the ring (not a search whose T2 ended
+        // deep inside the nest), from a delivery or a return.
+        let on_ring =
+            (s.p0[0] - self.centre[0]).hypot(s.p0[1] - self.centre[1]) > self.radii[0] - RING_DEPTH;
+        let back = matches!(
+            (prev, state),
+            (State::Delivery, State::Deposit) | (State::Return, State::Wait)
+        );
+        if back && on_ring {
+            let at = bearing(self.centre, s.p0, s.v, 0.0);
+            self.got_in.push((s.t0, at, s.robot));
         }
         self.follow_landing(s, prev);
         if self.trips[s.robot].on {
@@ -866,7 +926,21 @@ fn report(cfg: &Config, args: &LegsArgs, t: &Tally, rates: &model::solver::Rates
 /// steady state (how many at a time, and each one's stay).
 fn held_report(cfg: &Config, args: &LegsArgs, t: &Tally, sol: &model::Solution) -> String {
     let run_s = (args.runs as f64 * cfg.duration()).max(1e-12);
-    format!(
+    let own: u64 = t.own_gap.iter().sum();
+    let held = |k: usize| 100.0 * t.own_gap_held[k] as f64 / t.own_gap[k].max(1) as f64;
+    let model_lag = if sol.options.gap_fills {
+        format!("{:.2}", sol.steady.own_gap_lag)
+    } else {
+        "not modelled without --gap-fills".to_string()
+    };
+    let gaps = format!(
+        "deliveries home by their own gap (within {OWN_GAP_ARC} m of their exit): {own}; another robot got in within a body width of the exit point while away for {:.1} % (held over {HELD_S} s: {:.1} % of those, {:.1} % of the others); arrivals that got in at the rim meanwhile: {:.2} on average (model: {model_lag})\n",
+        100.0 * t.own_gap[1] as f64 / own.max(1) as f64,
+        held(1),
+        held(0),
+        t.own_gap_lag as f64 / own.max(1) as f64,
+    );
+    gaps + &format!(
         "held in the rim band over {HELD_S} s: kernel {} of {} deliveries, {:.1} s there on average, {:.2} robots at a time; model at its steady state {:.2} robots trapped at the rim, each for {:.1} s\n",
         t.held,
         t.band_deliveries,
@@ -1155,6 +1229,71 @@ mod tests {
         let t = &sink.tally;
         assert_eq!((t.band_deliveries, t.held), (1, 1));
         assert!((t.held_s - 25.0).abs() < 1e-9, "{}", t.held_s);
+    }
+
+    #[test]
+    fn an_own_gap_return_sees_who_got_in_at_its_exit_point_meanwhile() {
+        // Robot 0 leaves the rim at bearing 0 along +x and comes home at
+        // bearing 0.1 rad (an arc of 0.075 m: its own gap), held 25 s in
+        // the band. While it is away robot 1 gets in at bearing 0.05 rad
+        // (within a body width of the exit point) and robot 2 at pi; robot
+        // 1 gets in again after robot 0 is home (not counted).
+        let cfg = Config::default();
+        let mut sink = LegSink::new(&cfg);
+        let c = sink.centre;
+        let r = cfg.nest_radius;
+        let on_ring = |a: f64| [c[0] + (r - 0.05) * a.cos(), c[1] + (r - 0.05) * a.sin()];
+        let still = [0.0, 0.0];
+        let gets_in = |sink: &mut LegSink, robot: usize, t: f64, a: f64| {
+            sink.write(&seg_of(
+                robot,
+                t - 1.0,
+                t,
+                on_ring(a),
+                still,
+                State::Delivery,
+            ));
+            sink.write(&seg_of(
+                robot,
+                t,
+                t + 1.0,
+                on_ring(a),
+                still,
+                State::Deposit,
+            ));
+            sink.write(&seg_of(
+                robot,
+                t + 1.0,
+                t + 2.0,
+                on_ring(a),
+                still,
+                State::Wait,
+            ));
+        };
+        let inside = [c[0] + r - 0.1, c[1]];
+        sink.write(&seg(0.0, 10.0, inside, still, State::Wait));
+        sink.write(&seg(10.0, 30.0, inside, [0.1, 0.0], State::Search));
+        gets_in(&mut sink, 1, 20.0, 0.05);
+        gets_in(&mut sink, 2, 25.0, std::f64::consts::PI);
+        let (a, far) = (0.1f64, 1.4);
+        let start = [c[0] + far * a.cos(), c[1] + far * a.sin()];
+        let inward = [-0.1 * a.cos(), -0.1 * a.sin()];
+        let entry = 30.0 + (far - r - RIM_BAND) / 0.1;
+        sink.write(&seg(30.0, entry + 25.0, start, inward, State::Delivery));
+        let home = on_ring(a);
+        sink.write(&seg(
+            entry + 25.0,
+            entry + 26.0,
+            home,
+            still,
+            State::Deposit,
+        ));
+        sink.write(&seg(entry + 26.0, entry + 40.0, home, still, State::Wait));
+        gets_in(&mut sink, 1, entry + 50.0, 0.0);
+        let t = &sink.tally;
+        assert_eq!(t.landings[0].count, 1, "{:?}", t.landings);
+        assert_eq!((t.own_gap, t.own_gap_held), ([0, 1], [0, 1]));
+        assert_eq!(t.own_gap_lag, 2);
     }
 
     #[test]
