@@ -651,6 +651,12 @@ fn with_first(first: Vec2, crowd: &[Vec2]) -> Vec<Vec2> {
         .collect()
 }
 
+/// Seconds an arrival takes to drive straight in from `START` beyond the
+/// rim to where it stops (`arrival_depth` inside it).
+fn straight_in_s(cfg: &Config) -> f64 {
+    (START + arrival_depth(cfg)) / cfg.robot_speed
+}
+
 /// A loaded robot arriving from `START` beyond the rim at `bearing`,
 /// heading for the centre, followed for `HORIZON` (`None` if the scene
 /// cannot be set).
@@ -673,7 +679,7 @@ fn measure_return(
     levels: &mut ChaCha8Rng,
     tally: &mut ReturnTally,
 ) {
-    let straight_s = (START + arrival_depth(cfg)) / cfg.robot_speed;
+    let straight_s = straight_in_s(cfg);
     let first = arrive(cfg, crowd, gap.at(plain.0), plain.1);
     if let Some(a) = &first {
         tally.plain.add(a, straight_s);
@@ -724,9 +730,8 @@ fn at_crowd(cfg: &Config, standing: usize, scenes: Scenes) -> AtCrowd {
     let mut held: Vec<Vec2> = Vec::new();
     let mut returns: [ReturnTally; RETURN_LAGS.len()] = Default::default();
     let mut due: Vec<Due> = Vec::new();
-    let depth = arrival_depth(cfg);
-    let ring = cfg.nest_radius - depth;
-    let straight_s = (START + depth) / cfg.robot_speed;
+    let ring = cfg.nest_radius - arrival_depth(cfg);
+    let straight_s = straight_in_s(cfg);
     let mut crowd = rods(cfg, &mut rng, standing + 1, ring);
     let burn_in = 2 * standing + 8;
     let longest = if scenes.gap_fills {
