@@ -250,8 +250,8 @@ pub struct MeanfieldArgs {
     /// scenes (`model::Options::crowd_exit`; docs/model.md 13.2).
     #[arg(long)]
     pub crowd_exit: bool,
-    /// The foot-bot's returns by their own gap meet it as the arrivals
-    /// while they were away left it (`model::Options::gap_fills`;
+    /// The foot-bot's returns by their own gap may find their spot taken
+    /// by an arrival while they were away (`model::Options::gap_fills`;
     /// docs/model.md 13.2 "The gap meanwhile").
     #[arg(long)]
     pub gap_fills: bool,
@@ -290,8 +290,8 @@ pub struct LegsArgs {
     /// crowd by its exit scenes (`model::Options::crowd_exit`).
     #[arg(long)]
     pub crowd_exit: bool,
-    /// The model side with the foot-bot's own-gap returns meeting the gap
-    /// as the arrivals meanwhile left it (`model::Options::gap_fills`).
+    /// The model side with the foot-bot's own-gap returns finding their
+    /// spot taken by an arrival meanwhile (`model::Options::gap_fills`).
     #[arg(long)]
     pub gap_fills: bool,
     /// Worker threads (results never depend on it).

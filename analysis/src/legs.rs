@@ -929,7 +929,13 @@ fn held_report(cfg: &Config, args: &LegsArgs, t: &Tally, sol: &model::Solution) 
     let own: u64 = t.own_gap.iter().sum();
     let held = |k: usize| 100.0 * t.own_gap_held[k] as f64 / t.own_gap[k].max(1) as f64;
     let model_lag = if sol.options.gap_fills {
-        format!("{:.2}", sol.steady.own_gap_lag)
+        let lag = model::threading::ReturnLag::Poisson(sol.steady.own_gap_lag);
+        let taken = lag.taken(model::threading::spot_share(cfg));
+        format!(
+            "{:.2}, its spot taken {:.1} %",
+            sol.steady.own_gap_lag,
+            100.0 * taken
+        )
     } else {
         "not modelled without --gap-fills".to_string()
     };

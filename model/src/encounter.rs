@@ -131,8 +131,8 @@ pub struct Encounters {
     /// the rods' pockets above.
     threading: Option<Threading>,
     /// The scenes under trial: departures leave through the crowd by the
-    /// exit scenes (`Options::crowd_exit`), own-gap returns meet the gap as
-    /// the arrivals meanwhile left it (`Options::gap_fills`).
+    /// exit scenes (`Options::crowd_exit`), own-gap returns may find their
+    /// spot taken by an arrival meanwhile (`Options::gap_fills`).
     scenes: Scenes,
     n_total: f64,
 }
@@ -749,14 +749,15 @@ mod tests {
             .is_none());
     }
 
-    /// The gap fills while its robot is away only when asked, and only for
-    /// the foot-bot: then a return after 8 arrivals is held more often than
-    /// one at once; without the option every lag reads the return at once.
+    /// The spot may be taken while its robot is away only when asked, and
+    /// only for the foot-bot: then a return after 64 arrivals (its spot
+    /// all but surely taken) is held more often than one at once; without
+    /// the option every lag reads the return at once.
     #[test]
     fn own_gap_returns_meet_a_filled_gap_only_when_asked() {
         let cfg = Config::from_json(include_str!("../../fixtures/paper-L4.json")).unwrap();
         let laws = TravelLaws::new(&cfg);
-        let (at_once, later) = (ReturnLag::NONE, ReturnLag::Counted(8));
+        let (at_once, later) = (ReturnLag::NONE, ReturnLag::Counted(64));
         let plain = Encounters::new(&cfg, &laws);
         assert!(!plain.gap_fills());
         assert_eq!(

@@ -46,12 +46,10 @@ pub struct Options {
     /// off, by the reflecting rim. Off by default: on the design it trades
     /// trip success and V_f for E_e and m_v (13.6).
     pub crowd_exit: bool,
-    /// The foot-bot's returns by the gap they left through meet it as the
-    /// arrivals while they were away left it (`threading::ReturnLag`,
-    /// docs/model.md 13.2 "The gap meanwhile"); off, as it was when they
-    /// left. Off by default: on the design it gains occupancy, E_e and m_v
-    /// cells, on the paper fixtures it holds four times the kernel's
-    /// own-gap returns (13.6).
+    /// The foot-bot's returns by the gap they left through may find their
+    /// spot taken by one of the arrivals while they were away
+    /// (`threading::ReturnLag`, docs/model.md 13.2 "The gap meanwhile");
+    /// off, the spot is always free. Off by default, under trial (13.6).
     pub gap_fills: bool,
 }
 
@@ -80,8 +78,8 @@ pub struct Feedback {
     pub standing: f64,
     pub trapped: f64,
     /// The arrivals that get in at the rim while a robot that comes back
-    /// by its own gap is away (the mean of a Poisson count): its gap may
-    /// be filled by then (`threading::ReturnLag`).
+    /// by its own gap is away (the mean of a Poisson count): one of them
+    /// may have taken its spot by then (`threading::ReturnLag`).
     pub own_gap_lag: f64,
 }
 

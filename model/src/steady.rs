@@ -14,10 +14,11 @@
 //! (rate 2 D / N_w), so p D_rim N_w / (2 D) robots are trapped on average
 //! (D_rim: the trips that end at the rim, not inside the nest), whatever
 //! D: they are out (they pay) but not on a leg. Those back by the gap they
-//! left through are left free here, unless the gap fills while they are
-//! away (`Options::gap_fills`, the foot-bot's): then they are held with
-//! their own share, which grows with the arrivals that got in meanwhile,
-//! D_rim times their trips' mean length.
+//! left through are left free here, unless their spot may be taken while
+//! they are away (`Options::gap_fills`, the foot-bot's): then they are
+//! held with their own share, which grows with the chance that one of the
+//! arrivals that got in meanwhile (D_rim times their trips' mean length)
+//! took it.
 //! This fixes the traffic (trips per second, searchers, standing robots)
 //! that shapes the items' layout and the crowd at the rim, without
 //! integrating the equations: the self-consistent rates are solved for

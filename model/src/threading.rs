@@ -23,13 +23,15 @@
 //!
 //! **The gap meanwhile** (with `Options::gap_fills`, under trial). A robot
 //! is away for a whole trip before it comes back by its gap, and meanwhile
-//! other arrivals get in, where they stop, and others leave: its gap may
-//! be filled by the time it is back. So each departure measured also comes
-//! back after 1, 2, 4 and 8 further chain steps (`RETURN_LAGS`), the
-//! landing still between the neighbours it left, the crowd as the chain
-//! has it then; the solver and the finite version read the outcome at the
-//! arrivals that got in since the robot left ([`ReturnLag`]). Without the
-//! option every lag reads the return at once.
+//! other robots get in at the rim where their own bearing takes them: one
+//! that stops within a body width of the spot it left has taken it. So
+//! each departure measured also comes back after another robot got in
+//! there (an arrival from a bearing within that reach of the spot, the
+//! first of [`ATTEMPTS`] to get in there), its landing still between the
+//! neighbours it left; the solver and the finite version mix the two
+//! returns by the chance that one of the arrivals since it left stopped
+//! there ([`ReturnLag::taken`]). Without the option a return always meets
+//! its spot free.
 //!
 //! **The trapped in front.** Held robots do not go away: they bounce in
 //! front of the crowd until a neighbour leaves, and a robot coming back by
@@ -73,13 +75,9 @@ const SEED: u64 = 0x7468_7265_6164;
 /// stream of their own, so the chain and its other arrivals are as they
 /// were without them.
 const TRAPPED_SEED: u64 = 0x0074_7261_7070_6564;
-/// The chain steps (arrivals that get in, and departures) between a
-/// departure and its return by its own gap at which the return is
-/// measured; the outcome is linear between them and the last one's
-/// beyond.
-pub const RETURN_LAGS: [usize; 5] = [0, 1, 2, 4, 8];
-/// The returns after a lag draw from a stream of their own, so the chain
-/// and its other arrivals are as they were without them.
+/// The returns to a taken spot (and their takers) draw from a stream of
+/// their own, so the chain and its other arrivals are as they were
+/// without them.
 const RETURN_SEED: u64 = 0x7265_7475_726e;
 /// How many held robots stand in front of the crowd in the own-gap
 /// arrivals' runs with trapped robots (level 0 is the plain own gap).
@@ -163,9 +161,9 @@ fn mix_each<const Q: usize>(a: &[f64; Q], b: &[f64; Q], w: f64) -> [f64; Q] {
     std::array::from_fn(|j| a[j] * (1.0 - w) + b[j] * w)
 }
 
-/// Own-gap returns after one lag: without held robots in front of the
-/// crowd, and with [`TRAPPED_LEVELS`] of them (the mean number present,
-/// and what became of them).
+/// Own-gap returns of one kind (their spot free, or taken): without held
+/// robots in front of the crowd, and with [`TRAPPED_LEVELS`] of them (the
+/// mean number present, and what became of them).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct OwnGap {
     pub plain: Outcome,
@@ -181,7 +179,7 @@ impl OwnGap {
     }
 
     /// With `trapped` held robots in front of the crowd (`with_held`).
-    fn with(&self, trapped: f64) -> Outcome {
+    pub fn with(&self, trapped: f64) -> Outcome {
         with_held(self.plain, &self.trapped, trapped, Outcome::mix)
     }
 }
@@ -199,6 +197,27 @@ pub enum ReturnLag {
 impl ReturnLag {
     /// No arrival meanwhile: the gap as the robot left it.
     pub const NONE: ReturnLag = ReturnLag::Counted(0);
+
+    /// The chance that one of the arrivals meanwhile stopped on the spot,
+    /// each with chance `share` ([`spot_share`]): 1 - (1 - share)^n
+    /// counted, 1 - exp(-share mean) for a Poisson n.
+    pub fn taken(self, share: f64) -> f64 {
+        match self {
+            ReturnLag::Counted(0) => 0.0,
+            ReturnLag::Counted(n) => 1.0 - (1.0 - share).powi(n.min(i32::MAX as usize) as i32),
+            ReturnLag::Poisson(mean) => -(-share * mean).exp_m1(),
+        }
+    }
+}
+
+/// The share of the rim an arrival must come in on to stop within a body
+/// width of a given spot on the waiting ring: the arc of 2 r either side
+/// of it over the ring's circumference (docs/model.md §13.2, "The gap
+/// meanwhile"). Arrivals head for the centre, so they stop near the
+/// bearing they came in on.
+pub fn spot_share(cfg: &Config) -> f64 {
+    let ring = cfg.nest_radius - arrival_depth(cfg);
+    (2.0 * cfg.robot_radius / (std::f64::consts::PI * ring)).min(1.0)
 }
 
 /// The scenes measured under trial, beside those always measured.
@@ -207,21 +226,25 @@ pub struct Scenes {
     /// Departures with nothing in view ([`CrowdExit`];
     /// `Options::crowd_exit`).
     pub crowd_exit: bool,
-    /// Own-gap returns after [`RETURN_LAGS`] chain steps
-    /// (`Options::gap_fills`); without them every lag reads the return at
-    /// once.
+    /// Own-gap returns to a spot another robot took meanwhile
+    /// (`Options::gap_fills`); without them a return always meets its spot
+    /// free.
     pub gap_fills: bool,
 }
 
 /// What arrivals meet with a given number of robots standing: those from
 /// a uniform bearing, and those coming back by the gap they left through
 /// (a bearing uniform between its two neighbours, the crowd as the chain
-/// has it [`RETURN_LAGS`] steps after it left).
+/// has it when it left), its spot free and taken.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct AtCrowd {
     pub uniform: Outcome,
-    /// By lag ([`RETURN_LAGS`]).
-    pub own_gap: [OwnGap; RETURN_LAGS.len()],
+    pub own_gap: OwnGap,
+    /// With another robot in at the spot (when measured:
+    /// [`Scenes::gap_fills`]; else the free spot's).
+    pub own_gap_taken: OwnGap,
+    /// [`spot_share`].
+    pub spot_share: f64,
     /// A capture of an item in view by a robot leaving this crowd, and
     /// the same with [`TRAPPED_LEVELS`] held robots in front of the crowd
     /// (the mean number present, and the delay).
@@ -299,38 +322,14 @@ impl AtCrowd {
 
     /// The own-gap outcome with `trapped` held robots in front of the
     /// crowd (`with_held`), `lag` arrivals having got in since the robot
-    /// left.
+    /// left: the free spot's and the taken one's, mixed by the chance it
+    /// was taken.
     pub fn own_gap_with(&self, trapped: f64, lag: ReturnLag) -> Outcome {
-        match lag {
-            ReturnLag::Counted(n) => self.own_gap_after(n).with(trapped),
-            ReturnLag::Poisson(mean) => {
-                let last = RETURN_LAGS[RETURN_LAGS.len() - 1];
-                // P(L = n) for n < last, then the tail, mixed in turn: each
-                // step's weight is its share of the mass so far.
-                let (mut mixed, mut mass, mut p) = (Outcome::default(), 0.0f64, (-mean).exp());
-                for n in 0..=last {
-                    let w = if n == last { (1.0 - mass).max(0.0) } else { p };
-                    if mass + w > 0.0 {
-                        mixed = mixed.mix(self.own_gap_after(n).with(trapped), w / (mass + w));
-                    }
-                    mass += w;
-                    p *= mean / (n + 1) as f64;
-                }
-                mixed
-            }
+        let free = self.own_gap.with(trapped);
+        match lag.taken(self.spot_share) {
+            0.0 => free,
+            p => free.mix(self.own_gap_taken.with(trapped), p),
         }
-    }
-
-    /// The own-gap returns after `n` chain steps: linear between the
-    /// lags measured, the last one's beyond.
-    fn own_gap_after(&self, n: usize) -> OwnGap {
-        let j = RETURN_LAGS.partition_point(|&l| l <= n);
-        if j == RETURN_LAGS.len() || RETURN_LAGS[j - 1] == n {
-            return self.own_gap[j - 1];
-        }
-        let (lo, hi) = (RETURN_LAGS[j - 1], RETURN_LAGS[j]);
-        let w = (n - lo) as f64 / (hi - lo) as f64;
-        self.own_gap[j - 1].mix(self.own_gap[j], w)
     }
 }
 
@@ -434,7 +433,9 @@ impl Threading {
             mix_levels(a.capture_trapped, &b.capture_trapped, w, CaptureDelay::mix);
         AtCrowd {
             uniform: a.uniform.mix(b.uniform, w),
-            own_gap: std::array::from_fn(|l| a.own_gap[l].mix(b.own_gap[l], w)),
+            own_gap: a.own_gap.mix(b.own_gap, w),
+            own_gap_taken: a.own_gap_taken.mix(b.own_gap_taken, w),
+            spot_share: a.spot_share,
             capture: a.capture.mix(b.capture, w),
             capture_trapped,
             exit: a.exit.mix(b.exit, w),
@@ -539,10 +540,11 @@ fn item_in_view(cfg: &Config, at: Vec2, rng: &mut ChaCha8Rng) -> Vec2 {
     c + out * (clear + 1e-6)
 }
 
-/// Own-gap returns after one lag, without and with held robots in front
+/// Own-gap returns of one kind, without and with held robots in front
 /// ([`TRAPPED_LEVELS`]: how many were present, and the tally).
 #[derive(Default)]
 struct ReturnTally {
+    returns: usize,
     plain: Tally,
     trapped: [(usize, Tally); TRAPPED_LEVELS.len()],
 }
@@ -553,7 +555,10 @@ impl ReturnTally {
             plain: self.plain.outcome(),
             trapped: std::array::from_fn(|j| {
                 let (present, tally) = &self.trapped[j];
-                (*present as f64 / ARRIVALS as f64, tally.outcome())
+                (
+                    *present as f64 / self.returns.max(1) as f64,
+                    tally.outcome(),
+                )
             }),
         }
     }
@@ -680,6 +685,7 @@ fn measure_return(
     tally: &mut ReturnTally,
 ) {
     let straight_s = straight_in_s(cfg);
+    tally.returns += 1;
     let first = arrive(cfg, crowd, gap.at(plain.0), plain.1);
     if let Some(a) = &first {
         tally.plain.add(a, straight_s);
@@ -701,11 +707,19 @@ fn measure_return(
     }
 }
 
-/// A departure's return by its own gap, due after some chain steps.
-struct Due {
-    step: usize,
-    lag: usize,
-    gap: Gap,
+/// Another robot's arrival that stops within a body width of the spot
+/// `left` (from a bearing within [`spot_share`]'s reach of it, the first
+/// of [`ATTEMPTS`] that stops there), where it stops.
+fn take_spot(cfg: &Config, crowd: &[Vec2], left: Vec2, rng: &mut ChaCha8Rng) -> Option<Vec2> {
+    let c = Vec2::from(cfg.nest_center());
+    let spot = (left - c).y.atan2((left - c).x);
+    let reach = 0.5 * TAU * spot_share(cfg);
+    let body = 2.0 * cfg.robot_radius;
+    (0..ATTEMPTS).find_map(|_| {
+        let bearing = spot + rng.random_range(-reach..reach);
+        let a = arrive(cfg, crowd, bearing, rng.random())?;
+        (a.in_nest_s.is_some() && (a.at - left).norm() < body).then_some(a.at)
+    })
 }
 
 /// The chain at `standing + 1` robots: each step one leaves at random,
@@ -713,10 +727,8 @@ struct Due {
 /// an item in view, and, with `scenes.crowd_exit`, with nothing in view);
 /// it comes back by its gap (measured, the crowd unchanged, then again
 /// with held robots in front, and, with `scenes.gap_fills`, so again after
-/// each lag of [`RETURN_LAGS`] but the first), then arrivals from uniform
-/// bearings until one gets in (measured, each), which stays where it
-/// stopped. The chain runs on past the measured steps until the last
-/// lagged return is in.
+/// another robot took its spot), then arrivals from uniform bearings until
+/// one gets in (measured, each), which stays where it stopped.
 fn at_crowd(cfg: &Config, standing: usize, scenes: Scenes) -> AtCrowd {
     let mut rng = ChaCha8Rng::seed_from_u64(SEED ^ standing as u64);
     let mut trapped_rng = ChaCha8Rng::seed_from_u64(TRAPPED_SEED ^ standing as u64);
@@ -728,20 +740,14 @@ fn at_crowd(cfg: &Config, standing: usize, scenes: Scenes) -> AtCrowd {
     // held robots in front (and how many were present).
     let mut captures: CaptureRuns = Default::default();
     let mut held: Vec<Vec2> = Vec::new();
-    let mut returns: [ReturnTally; RETURN_LAGS.len()] = Default::default();
-    let mut due: Vec<Due> = Vec::new();
+    let (mut returns, mut taken) = (ReturnTally::default(), ReturnTally::default());
     let ring = cfg.nest_radius - arrival_depth(cfg);
     let straight_s = straight_in_s(cfg);
     let mut crowd = rods(cfg, &mut rng, standing + 1, ring);
     let burn_in = 2 * standing + 8;
-    let longest = if scenes.gap_fills {
-        RETURN_LAGS[RETURN_LAGS.len() - 1]
-    } else {
-        0
-    };
     let mut uniform = Tally::default();
-    for step in 0..burn_in + ARRIVALS + longest {
-        let measured = (burn_in..burn_in + ARRIVALS).contains(&step);
+    for step in 0..burn_in + ARRIVALS {
+        let measured = step >= burn_in;
         let left = crowd.swap_remove(rng.random_range(0..crowd.len()));
         if measured {
             let front = in_front(
@@ -763,32 +769,18 @@ fn at_crowd(cfg: &Config, standing: usize, scenes: Scenes) -> AtCrowd {
                 gap,
                 plain,
                 &mut trapped_rng,
-                &mut returns[0],
+                &mut returns,
             );
-            let lagged = RETURN_LAGS.iter().enumerate().skip(1);
-            for (j, &lag) in lagged.filter(|_| scenes.gap_fills) {
-                due.push(Due {
-                    step: step + lag,
-                    lag: j,
-                    gap,
-                });
+            let taker = scenes
+                .gap_fills
+                .then(|| take_spot(cfg, &crowd, left, &mut return_rng))
+                .flatten();
+            if let Some(taker) = taker {
+                let filled = with(&crowd, taker);
+                let plain = (return_rng.random(), return_rng.random());
+                measure_return(cfg, &filled, &held, gap, plain, &mut return_rng, &mut taken);
             }
         }
-        // The returns due now meet the crowd as it stands after this
-        // step's departure (`lag` arrivals in since theirs).
-        for d in due.iter().filter(|d| d.step == step) {
-            let plain = (return_rng.random(), return_rng.random());
-            measure_return(
-                cfg,
-                &crowd,
-                &held,
-                d.gap,
-                plain,
-                &mut return_rng,
-                &mut returns[d.lag],
-            );
-        }
-        due.retain(|d| d.step > step);
         let mut stays = left;
         for _ in 0..ATTEMPTS {
             let bearing = rng.random_range(0.0..TAU);
@@ -806,16 +798,16 @@ fn at_crowd(cfg: &Config, standing: usize, scenes: Scenes) -> AtCrowd {
         }
         crowd.push(stays);
     }
-    let at_once = returns[0].outcome();
+    let own_gap = returns.outcome();
     AtCrowd {
         uniform: uniform.outcome(),
-        own_gap: std::array::from_fn(|j| {
-            if scenes.gap_fills {
-                returns[j].outcome()
-            } else {
-                at_once
-            }
-        }),
+        own_gap,
+        own_gap_taken: if taken.returns > 0 {
+            taken.outcome()
+        } else {
+            own_gap
+        },
+        spot_share: spot_share(cfg),
         capture: CaptureDelay::from_runs(&captures[0].0, captures[0].1),
         capture_trapped: std::array::from_fn(|j| {
             let (extra, avoidances, present) = &captures[j + 1];
@@ -842,7 +834,7 @@ mod tests {
     #[test]
     fn a_fuller_rim_holds_more_arrivals() {
         let t = Threading::new(&paper(), Scenes::default());
-        for empty in [t.by_crowd[0].uniform, t.by_crowd[0].own_gap[0].plain] {
+        for empty in [t.by_crowd[0].uniform, t.by_crowd[0].own_gap.plain] {
             assert_eq!(empty.held, 0.0);
             assert_eq!(empty.avoidances, 0.0);
             assert!(empty.extra_s < 0.2, "{empty:?}");
@@ -853,19 +845,19 @@ mod tests {
         // Its own gap is open: an arrival there is held less often.
         let own = t.at(10.0);
         let at_once = ReturnLag::NONE;
-        assert!(own.own_gap[0].plain.held < own.uniform.held, "{own:?}");
+        assert!(own.own_gap.plain.held < own.uniform.held, "{own:?}");
         // Unless held robots stand in front of it: more of them hold more
         // (the levels' mean presence grows, and 8 hold more than none).
-        let present: Vec<f64> = own.own_gap[0].trapped.iter().map(|l| l.0).collect();
+        let present: Vec<f64> = own.own_gap.trapped.iter().map(|l| l.0).collect();
         assert!(present.windows(2).all(|w| w[0] <= w[1]), "{present:?}");
         assert!(present[3] > 3.0, "{present:?}");
         let (none, eight) = (
             own.own_gap_with(0.0, at_once),
             own.own_gap_with(present[3], at_once),
         );
-        assert_eq!(none, own.own_gap[0].plain);
+        assert_eq!(none, own.own_gap.plain);
         assert!(eight.held > none.held + 0.1, "{none:?} {eight:?}");
-        assert_eq!(own.own_gap_with(1e9, at_once), own.own_gap[0].trapped[3].1);
+        assert_eq!(own.own_gap_with(1e9, at_once), own.own_gap.trapped[3].1);
         // A capture leaving an empty rim costs nothing; leaving a crowd
         // with held robots in front of it, more than the crowd alone.
         assert_eq!(t.at(0.0).capture, CaptureDelay::default());
@@ -882,41 +874,41 @@ mod tests {
         assert!(q.windows(2).all(|w| w[0] <= w[1]), "{q:?}");
     }
 
-    /// A robot away while others get in comes back to a gap they may have
-    /// filled: after 8 chain steps it is held more often than at once (64
-    /// returns per lag at a crowd of 10; the held shares' binomial sd is
-    /// below 0.063 each). The lag's reading: measured lags exactly, linear
-    /// between them, the last beyond; a Poisson count of mean 0 is none,
-    /// and a large mean is the last lag.
+    /// A robot away while others get in comes back to a spot one of them
+    /// may have taken: then it is held more often than with its spot free
+    /// (64 returns each at a crowd of 10; the held shares' binomial sd is
+    /// below 0.063 each). The chance it was taken: none without arrivals,
+    /// 1 - (1 - a)^n after n of them, 1 - exp(-a m) for a Poisson count of
+    /// mean m; the outcome mixes the two returns by it.
     #[test]
     fn a_gap_fills_while_its_robot_is_away() {
+        let cfg = paper();
         let scenes = Scenes {
             gap_fills: true,
             ..Scenes::default()
         };
-        let own = Threading::new(&paper(), scenes).at(10.0);
-        let held = |lag| own.own_gap_with(0.0, lag).held;
-        let (now, later) = (held(ReturnLag::NONE), held(ReturnLag::Counted(8)));
-        assert!(later > now + 0.15, "{now} -> {later}");
-        for (j, &lag) in RETURN_LAGS.iter().enumerate() {
-            assert_eq!(
-                own.own_gap_with(2.0, ReturnLag::Counted(lag)),
-                own.own_gap[j].with(2.0)
-            );
-        }
-        let (two, three, four) = (
-            held(ReturnLag::Counted(2)),
-            held(ReturnLag::Counted(3)),
-            held(ReturnLag::Counted(4)),
-        );
-        assert!((three - 0.5 * (two + four)).abs() < 1e-12);
-        assert_eq!(held(ReturnLag::Counted(1000)), later);
-        assert_eq!(held(ReturnLag::Poisson(0.0)), now);
-        assert!((held(ReturnLag::Poisson(200.0)) - later).abs() < 1e-9);
-        // A Poisson count of mean 2 mixes the lags about 2.
-        let mixed = held(ReturnLag::Poisson(2.0));
-        let (lo, hi) = (now.min(later), now.max(later));
-        assert!(mixed >= lo && mixed <= hi, "{mixed} not in [{lo}, {hi}]");
+        let own = Threading::new(&cfg, scenes).at(10.0);
+        let (free, taken) = (own.own_gap.plain.held, own.own_gap_taken.plain.held);
+        assert!(taken > free + 0.15, "{free} -> {taken}");
+        // The arc of a body width either side of the spot, over the ring.
+        let a = spot_share(&cfg);
+        let ring = cfg.nest_radius - arrival_depth(&cfg);
+        assert!((a * TAU * ring - 4.0 * cfg.robot_radius).abs() < 1e-12);
+        assert_eq!(ReturnLag::NONE.taken(a), 0.0);
+        let three = 1.0 - (1.0 - a).powi(3);
+        assert!((ReturnLag::Counted(3).taken(a) - three).abs() < 1e-15);
+        assert_eq!(ReturnLag::Poisson(0.0).taken(a), 0.0);
+        let two = 1.0 - (-2.0 * a).exp();
+        assert!((ReturnLag::Poisson(2.0).taken(a) - two).abs() < 1e-15);
+        let held = |lag: ReturnLag| own.own_gap_with(0.0, lag).held;
+        assert_eq!(held(ReturnLag::NONE), free);
+        let p = ReturnLag::Counted(4).taken(a);
+        assert!((held(ReturnLag::Counted(4)) - (free + p * (taken - free))).abs() < 1e-12);
+        assert!((held(ReturnLag::Poisson(1e9)) - taken).abs() < 1e-12);
+        // With held robots in front, both kinds read their levels.
+        let with_two = own.own_gap_with(2.0, ReturnLag::Counted(4));
+        let (f2, t2) = (own.own_gap.with(2.0), own.own_gap_taken.with(2.0));
+        assert!((with_two.held - (f2.held + p * (t2.held - f2.held))).abs() < 1e-12);
     }
 
     /// The crowd sizes run in parallel, each on its own streams: one
