@@ -6,14 +6,18 @@
 //! delivery's approach (its centre crossing 0.3 m beyond the rim inwards,
 //! where the scenes start theirs) and when its trip left the rim. Then:
 //! - every approach run again by `kernel::scene::rim_arrival` against that
-//!   crowd standing still (the scenes' static crowd), beside whether the
-//!   kernel's delivery took over 30 s (the scenes' horizon) to get in;
+//!   crowd standing still (the scenes' static crowd), and again with the
+//!   other robots homing in front of it standing too, beside whether the
+//!   kernel's delivery took over 30 s (the scenes' horizon) to get in, and
+//!   the seconds it took where neither was held;
 //! - for those home by their own gap (approach within 0.3 m of the exit
 //!   point along the rim, as `analysis legs` counts them): whether a robot
 //!   stands within a body width of the spot they left, by the deliveries
 //!   that got in elsewhere while they were away, beside the model's
 //!   chance from `threading::spot_share`;
-//! - the uniform arrivals the chain's crowds hold, at each crowd size.
+//! - the uniform arrivals the chain's crowds hold, at each crowd size;
+//! - the robots on the ring over time, as trips leave and as deliveries
+//!   approach.
 //!
 //! cargo run --release -p swarm-tests --example rim_returns -- fixtures/paper-L4.json [runs] [rtsm|artm|frtm] [design world]
 
@@ -58,6 +62,9 @@ struct Rim {
     /// Loaded or empty robots' segments on their way home.
     homing: Vec<Segment>,
     exit: Vec<Option<(f64, f64)>>,
+    /// Whether each robot is on a trip, and when trips began.
+    searching: Vec<bool>,
+    departures: Vec<f64>,
     /// Each robot's approach under way (its `took_s` set at its deposit).
     pending: Vec<Option<Approach>>,
     approaches: Vec<Approach>,
@@ -91,6 +98,17 @@ impl Rim {
             }
         }
         front
+    }
+
+    /// How many robots are at rest in the nest at `t` off the ring.
+    fn inside_at(&self, t: f64) -> usize {
+        let c = Vec2::from(self.centre);
+        self.at_rest
+            .iter()
+            .filter(|(t0, t1, p)| {
+                *t0 <= t && t < *t1 && (Vec2::from(*p) - c).norm() <= self.rim - RING_DEPTH
+            })
+            .count()
     }
 
     /// The robots at rest on the ring at `t`.
@@ -139,8 +157,15 @@ impl TraceSink for Rim {
         }
         let at = |t: f64| [s.p0[0] + s.v[0] * (t - s.t0), s.p0[1] + s.v[1] * (t - s.t0)];
         match s.state {
-            State::Wait => self.exit[s.robot] = None,
+            State::Wait => {
+                self.exit[s.robot] = None;
+                self.searching[s.robot] = false;
+            }
             State::Search if self.exit[s.robot].is_none() => {
+                if !self.searching[s.robot] {
+                    self.searching[s.robot] = true;
+                    self.departures.push(s.t0);
+                }
                 if let Some(t) = crossing(self.centre, s, self.rim, false) {
                     self.exit[s.robot] = Some((self.bearing(at(t)), t));
                 }
@@ -232,6 +257,10 @@ fn main() {
     // By deliveries that got in elsewhere meanwhile (0..=3, 4+): returns,
     // spot taken.
     let mut by_entries = [(0usize, 0usize); 5];
+    // Approaches, and the robots at rest inside the nest off the ring then.
+    let mut inside = (0usize, 0usize);
+    // Robots on the ring: over time, at departures, at approaches.
+    let mut weighted = [(0usize, 0usize); 3];
     let mut uniform_by_crowd: Vec<(usize, usize)> = vec![(0, 0); cfg.n_robots + 1];
     for seed in 1..=runs {
         let mut rim = Rim {
@@ -239,6 +268,8 @@ fn main() {
             rim: cfg.nest_radius,
             at_rest: Vec::new(),
             homing: Vec::new(),
+            searching: vec![false; cfg.n_robots],
+            departures: Vec::new(),
             exit: vec![None; cfg.n_robots],
             pending: vec![None; cfg.n_robots],
             approaches: Vec::new(),
@@ -259,8 +290,26 @@ fn main() {
             .filter(|a| !own_gap(a))
             .map(|a| a.t + a.took_s)
             .collect();
+        // The ring's crowd over time (each second) and as departures
+        // leave it (the leaver not counted).
+        let mut t = SETTLED;
+        while t < cfg.duration() {
+            weighted[0].0 += 1;
+            weighted[0].1 += rim.crowd_at(t).len();
+            t += 1.0;
+        }
+        for &t in rim.departures.iter().filter(|t| **t >= SETTLED) {
+            weighted[1].0 += 1;
+            weighted[1].1 += rim.crowd_at(t).len();
+        }
+        for a in rim.approaches.iter().filter(|a| a.t >= SETTLED) {
+            weighted[2].0 += 1;
+            weighted[2].1 += rim.crowd_at(a.t).len();
+        }
         for a in rim.approaches.iter().filter(|a| a.t >= SETTLED) {
             let crowd = rim.crowd_at(a.t);
+            inside.0 += 1;
+            inside.1 += rim.inside_at(a.t);
             let Ok(scene) = rim_arrival(&cfg, &crowd, Vec2::from(a.at), HORIZON, rng.random())
             else {
                 continue;
@@ -309,6 +358,17 @@ fn main() {
     }
     let world = args.get(4).map_or(String::new(), |w| format!(" {w}"));
     println!("{path}{world}, {policy:?}, {runs} runs: deliveries' approaches after {SETTLED} s, held over {HORIZON} s");
+    let mean = |(n, sum): (usize, usize)| sum as f64 / n.max(1) as f64;
+    println!(
+        "  robots on the ring: {:.2} over time, {:.2} as a trip leaves, {:.2} as a delivery approaches",
+        mean(weighted[0]),
+        mean(weighted[1]),
+        mean(weighted[2])
+    );
+    println!(
+        "  at rest in the nest off the ring (deeper than {RING_DEPTH} m) at an approach: {:.2} robots",
+        inside.1 as f64 / inside.0.max(1) as f64
+    );
     for (h, name) in by_kind
         .iter()
         .zip(["landing elsewhere", "home by their own gap"])
