@@ -60,7 +60,7 @@ use std::f64::consts::TAU;
 
 /// Where arrivals start beyond the rim (m): past the rim band, so their
 /// avoidances on the way in are counted.
-const START: f64 = 0.3;
+pub const START: f64 = 0.3;
 /// How long an arrival is followed (s); a static crowd either lets an
 /// arrival in within seconds or not at all (over 99 % of those in by 60 s
 /// were in by 20 s at paper-L4), so the split is not sensitive to it.
@@ -203,7 +203,6 @@ impl ReturnLag {
     /// counted, 1 - exp(-share mean) for a Poisson n.
     pub fn taken(self, share: f64) -> f64 {
         match self {
-            ReturnLag::Counted(0) => 0.0,
             ReturnLag::Counted(n) => 1.0 - (1.0 - share).powi(n.min(i32::MAX as usize) as i32),
             ReturnLag::Poisson(mean) => -(-share * mean).exp_m1(),
         }
@@ -449,6 +448,12 @@ fn on_circle(cfg: &Config, radius: f64, bearing: f64) -> Vec2 {
     Vec2::from(cfg.nest_center()) + Vec2::new(bearing.cos(), bearing.sin()) * radius
 }
 
+/// The bearing of `p` about the nest centre (`on_circle`'s inverse).
+fn bearing_of(cfg: &Config, p: Vec2) -> f64 {
+    let d = p - Vec2::from(cfg.nest_center());
+    d.y.atan2(d.x)
+}
+
 /// `n` hard rods of length `d` at random on the waiting ring (shortened
 /// if they do not fit).
 fn rods(cfg: &Config, rng: &mut ChaCha8Rng, n: usize, ring: f64) -> Vec<Vec2> {
@@ -476,9 +481,7 @@ struct Gap {
 
 impl Gap {
     fn left_from(cfg: &Config, crowd: &[Vec2], left: Vec2) -> Gap {
-        let c = Vec2::from(cfg.nest_center());
-        let bearing = |p: Vec2| (p - c).y.atan2((p - c).x);
-        let home = bearing(left);
+        let home = bearing_of(cfg, left);
         if crowd.len() < 2 {
             return Gap {
                 first: home,
@@ -487,7 +490,7 @@ impl Gap {
         }
         // Angles of the others from the vacated spot, counter-clockwise in
         // (0, 2 pi): the nearest on each side bound the gap.
-        let ahead = |p: &Vec2| (bearing(*p) - home).rem_euclid(TAU);
+        let ahead = |p: &Vec2| (bearing_of(cfg, *p) - home).rem_euclid(TAU);
         let next = crowd.iter().map(ahead).fold(TAU, f64::min);
         let previous = crowd.iter().map(ahead).fold(0.0, f64::max) - TAU;
         Gap {
@@ -711,8 +714,7 @@ fn measure_return(
 /// `left` (from a bearing within [`spot_share`]'s reach of it, the first
 /// of [`ATTEMPTS`] that stops there), where it stops.
 fn take_spot(cfg: &Config, crowd: &[Vec2], left: Vec2, rng: &mut ChaCha8Rng) -> Option<Vec2> {
-    let c = Vec2::from(cfg.nest_center());
-    let spot = (left - c).y.atan2((left - c).x);
+    let spot = bearing_of(cfg, left);
     let reach = 0.5 * TAU * spot_share(cfg);
     let body = 2.0 * cfg.robot_radius;
     (0..ATTEMPTS).find_map(|_| {

@@ -27,15 +27,11 @@ use kernel::trace::{Record, Segment, TraceSink};
 use kernel::world::State;
 use kernel::{Config, PolicyKind, RunOptions};
 use model::geometry::arrival_depth;
-use model::threading::{spot_share, ReturnLag, Scenes, Threading};
+use model::threading::{spot_share, ReturnLag, Scenes, Threading, HORIZON, START};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::f64::consts::TAU;
 
-/// Where the scenes start their arrivals beyond the rim (m).
-const START: f64 = 0.3;
-/// The scenes' horizon (s).
-const HORIZON: f64 = 30.0;
 /// A robot at rest this far inside the rim stands on the ring (m).
 const RING_DEPTH: f64 = 0.15;
 /// Home by its own gap: approach within this arc of the exit (m).
