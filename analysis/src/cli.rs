@@ -255,6 +255,11 @@ pub struct MeanfieldArgs {
     /// docs/model.md 13.2 "The gap meanwhile").
     #[arg(long)]
     pub gap_fills: bool,
+    /// The finite version's departures with an item in view race the
+    /// earlier ones making for it (`model::Options::chases`; docs/model.md
+    /// 13.2 "Chases").
+    #[arg(long)]
+    pub chases: bool,
     /// Worker threads (results never depend on it).
     #[arg(long)]
     pub threads: Option<usize>,

@@ -133,6 +133,8 @@ struct Tally {
     own_gap: [u64; 2],
     own_gap_held: [u64; 2],
     own_gap_lag: u64,
+    /// The chases for items and the departures' bunching (`chases`).
+    chases: crate::chases::ChaseTally,
 }
 
 /// A departure that avoids within this long (s) of leaving counts as
@@ -182,6 +184,7 @@ impl Tally {
             self.own_gap_held[k] += o.own_gap_held[k];
         }
         self.own_gap_lag += o.own_gap_lag;
+        self.chases.add(&o.chases);
         for (a, b) in self.landings.iter_mut().zip(&o.landings) {
             a.count += b.count;
             a.band_s += b.band_s;
@@ -323,7 +326,7 @@ struct CaptureStart {
 }
 
 /// A capture counts as begun at its trip's start within this (s).
-const AT_START_S: f64 = 0.05;
+pub(crate) const AT_START_S: f64 = 0.05;
 
 /// Captures and their losses to another robot by [at_start][zone]; of the
 /// losses, the winners' captures that began at their trip's start, the
@@ -378,6 +381,11 @@ struct LegSink {
     /// (the kernel traces the event, then closes the segment at once).
     pending_avoid: Vec<Vec<f64>>,
     pending_race: Vec<Option<usize>>,
+    /// A capture's end (item, time, grabbed) waits for its segment too.
+    pending_chase: Vec<Option<(u64, f64, bool)>>,
+    /// This run's chases and departure times (`chases`).
+    chase_log: Vec<crate::chases::Chase>,
+    departure_log: Vec<f64>,
     /// The last grab (time, item, winner): the kernel traces the losers'
     /// `Lost` right after the winner's `Grab`.
     last_grab: Option<(f64, u64, usize)>,
@@ -406,6 +414,9 @@ impl LegSink {
             prev: vec![State::Wait; cfg.n_robots],
             pending_avoid: vec![Vec::new(); cfg.n_robots],
             pending_race: vec![None; cfg.n_robots],
+            pending_chase: vec![None; cfg.n_robots],
+            chase_log: Vec::new(),
+            departure_log: Vec::new(),
             last_grab: None,
             departed: vec![0.0; cfg.n_robots],
             capture: vec![None; cfg.n_robots],
@@ -535,6 +546,7 @@ impl LegSink {
         let prev = std::mem::replace(&mut self.prev[s.robot], state);
         if state == State::Search && prev == State::Wait {
             self.departed[s.robot] = s.t0;
+            self.departure_log.push(s.t0);
         }
         if state == State::Capture && prev != State::Capture {
             let start = CaptureStart {
@@ -544,6 +556,17 @@ impl LegSink {
             };
             self.tally.races.begun[usize::from(start.at_start)][start.zone] += 1;
             self.capture[s.robot] = Some(start);
+        }
+        if let Some((item, t, won)) = self.pending_chase[s.robot].take() {
+            if let Some(c) = self.capture[s.robot] {
+                self.chase_log.push(crate::chases::Chase {
+                    item,
+                    start: c.t,
+                    end: t,
+                    won,
+                    at_start: c.at_start,
+                });
+            }
         }
         if let Some(winner) = self.pending_race[s.robot].take() {
             self.race_lost(s.robot, winner, s.t1);
@@ -696,6 +719,9 @@ impl TraceSink for LegSink {
             }
             Record::Event(e) if e.kind == EventKind::Grab => {
                 self.last_grab = e.other.zip(e.robot).map(|(item, r)| (e.t, item, r));
+                if let (Some(item), Some(r)) = (e.other, e.robot) {
+                    self.pending_chase[r] = Some((item, e.t, true));
+                }
             }
             Record::Event(e) if e.kind == EventKind::Lost => {
                 if let Some(robot) = e.robot {
@@ -704,6 +730,7 @@ impl TraceSink for LegSink {
                         Some((t, item, winner)) if t == e.t && e.other == Some(item) => {
                             self.tally.lost_taken += 1;
                             self.pending_race[robot] = Some(winner);
+                            self.pending_chase[robot] = Some((item, e.t, false));
                         }
                         _ => {}
                     }
@@ -731,6 +758,11 @@ pub fn command(args: &LegsArgs) -> Result<(), CliError> {
             let mut sink = LegSink::new(&cfg);
             let res = kernel::run_policy(&cfg, policy, seed, &mut sink, RunOptions::default());
             sink.tally.layout_s = cfg.duration();
+            sink.tally.chases = crate::chases::ChaseTally::of_run(
+                &sink.chase_log,
+                &sink.departure_log,
+                cfg.duration(),
+            );
             pb.inc(1);
             res.map(|_| sink.tally)
                 .map_err(|e| CliError::Failed(format!("seed {seed}: {e}")))
@@ -752,7 +784,9 @@ pub fn command(args: &LegsArgs) -> Result<(), CliError> {
     let fb = solution.feedback;
     let exit = model::trip::TripLegs::rim_exit(&cfg, &laws, &solution.encounters, fb.standing);
     let items = model::harvest::Layout::with_exit(&cfg, &laws, fb.traffic, &exit);
+    let trip_legs = model::trip::TripLegs::new(&cfg, &laws, &solution.encounters, fb);
     print!("{}", report(&cfg, args, &total, &solution.rates));
+    print!("{}", total.chases.report(trip_legs.beside_a_target()));
     print!("{}", held_report(&cfg, args, &total, &solution));
     print!("{}", avoidance_report(&cfg, &total, &solution));
     print!("{}", layout_report(&cfg, &total, &items));

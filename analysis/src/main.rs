@@ -5,6 +5,7 @@
 
 mod audit;
 mod bench;
+mod chases;
 mod check;
 mod cli;
 mod config_file;

@@ -202,6 +202,7 @@ pub fn command(args: &MeanfieldArgs) -> Result<(), CliError> {
         food_spread: args.food_spread,
         crowd_exit: args.crowd_exit,
         gap_fills: args.gap_fills,
+        chases: args.chases,
     };
     crate::study::set_threads(args.threads)?;
     let mut label = args
@@ -257,6 +258,7 @@ fn options_json(args: &MeanfieldArgs, opts: Options) -> serde_json::Value {
         "food_spread": opts.food_spread,
         "crowd_exit": opts.crowd_exit,
         "gap_fills": opts.gap_fills,
+        "chases": opts.chases,
     })
 }
 

@@ -89,17 +89,63 @@ impl ViewField {
     /// uniform in the ring, those outside the square dropped), so the
     /// model stays a pure function of its config.
     pub fn same_target(&self) -> f64 {
+        let (mut pairs, mut same) = (0usize, 0usize);
+        self.sample(|nearest| {
+            let [Some(a), Some(b)] = nearest else {
+                return false;
+            };
+            same += usize::from(a == b);
+            pairs += 1;
+            true
+        });
+        if pairs == 0 {
+            0.0
+        } else {
+            same as f64 / pairs as f64
+        }
+    }
+
+    /// Given that the first robot makes for an item in view: the chance
+    /// that the second makes for the same one, and that it makes for
+    /// another (sampled as [`Self::same_target`]). The finite version's
+    /// chases (`finite`, `Options::chases`) read it: a robot that leaves
+    /// while another is on its way to an item it saw from the rim has that
+    /// item in view more often than a departure at large, since the item
+    /// is known to be there.
+    pub fn beside_a_target(&self) -> (f64, f64) {
+        let (mut looks, mut same, mut other) = (0usize, 0usize, 0usize);
+        self.sample(|nearest| {
+            let [Some(a), b] = nearest else {
+                return false;
+            };
+            looks += 1;
+            same += usize::from(b == Some(a));
+            other += usize::from(b.is_some_and(|b| b != a));
+            true
+        });
+        if looks == 0 {
+            (0.0, 0.0)
+        } else {
+            (same as f64 / looks as f64, other as f64 / looks as f64)
+        }
+    }
+
+    /// Draws item fields and the second robot's bearing (fixed seed) and
+    /// hands each draw's nearest items in view of the two robots to
+    /// `counted`, until it has counted `SAME_TARGET_PAIRS` of them or
+    /// `SAME_TARGET_MAX_TRIALS` fields are drawn.
+    fn sample(&self, mut counted: impl FnMut([Option<usize>; 2]) -> bool) {
         use rand::{Rng, SeedableRng};
         use rand_distr::{Distribution, Poisson};
         let Some(&total) = self.cumulative.last() else {
-            return 0.0;
+            return;
         };
         let Ok(count) = Poisson::new(total) else {
-            return 0.0;
+            return;
         };
         let (ring, spot, half) = (self.ring, self.spot, self.half);
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x5a4e_7a26);
-        let (mut pairs, mut same) = (0usize, 0usize);
+        let mut pairs = 0usize;
         let mut items = Vec::new();
         for _ in 0..SAME_TARGET_MAX_TRIALS {
             if pairs >= SAME_TARGET_PAIRS {
@@ -132,15 +178,7 @@ impl ViewField {
                     .min_by(|a, b| a.1.total_cmp(&b.1))
                     .map(|(k, _)| k)
             });
-            if let [Some(a), Some(b)] = nearest {
-                pairs += 1;
-                same += usize::from(a == b);
-            }
-        }
-        if pairs == 0 {
-            0.0
-        } else {
-            same as f64 / pairs as f64
+            pairs += usize::from(counted(nearest));
         }
     }
 }
@@ -289,6 +327,30 @@ mod tests {
         assert_eq!(ViewField::default().same_target(), 0.0);
         // A pure function of its inputs (fixed seed).
         assert_eq!(sparse, q(0.3));
+    }
+
+    #[test]
+    fn beside_a_target_is_the_same_target_read_from_one_side() {
+        // Given that the first robot has an item in view, the second makes
+        // for the same one (s1), another (s2) or none: s1 / (s1 + s2) is
+        // the chance that both make for one item given both have one,
+        // `same_target`, drawn on other fields (each within 0.011 standard
+        // error: four of them both ways, 0.06).
+        let cfg = Config::default();
+        let spot = cfg.nest_radius - 0.06;
+        let keep_out = cfg.nest_radius + cfg.food_radius;
+        for rho in [0.3, 3.0, 30.0] {
+            let field = ViewField::new(
+                &cfg,
+                spot,
+                move |d: f64| if d > keep_out { rho } else { 0.0 },
+            );
+            let (s1, s2) = field.beside_a_target();
+            assert!(s1 > 0.0 && s2 >= 0.0 && s1 + s2 <= 1.0, "{rho}: {s1} {s2}");
+            let q = field.same_target();
+            assert!((s1 / (s1 + s2) - q).abs() < 0.06, "{rho}: {s1} {s2} vs {q}");
+        }
+        assert_eq!(ViewField::default().beside_a_target(), (0.0, 0.0));
     }
 
     #[test]

@@ -12,6 +12,7 @@
 //! here is spatial: trips are drawn from the laws of `geometry` and
 //! `trip`, avoidances from the encounter rates of `encounter`.
 
+use crate::competition::Contest;
 use crate::encounter::Encounters;
 use crate::geometry::{TickPmf, TravelLaws};
 use crate::harvest::Outcome;
@@ -159,6 +160,12 @@ pub struct Setup {
     in_view_cdf: Vec<f64>,
     /// Whether the crowd on the rim traps arrivals (`Options::congestion`).
     congestion: bool,
+    /// Whether departures with an item in view race the earlier ones for
+    /// it one by one (`Options::chases`, [`Chases`]) instead of by the
+    /// same-tick race and the Poisson stream of takers.
+    chases: bool,
+    /// The control period (s).
+    dt: f64,
 }
 
 impl Setup {
@@ -194,7 +201,16 @@ impl Setup {
                 .collect(),
             legs,
             congestion,
+            chases: false,
+            dt: cfg.control_period,
         }
+    }
+
+    /// The same with the departures' chases for the items in view
+    /// (`Options::chases`) on or off.
+    pub fn with_chases(mut self, chases: bool) -> Self {
+        self.chases = chases;
+        self
     }
 }
 
@@ -228,6 +244,16 @@ impl Setup {
         let w: f64 = in_view.random();
         let k = self.in_view_cdf.partition_point(|c| *c <= w);
         (k < outcomes.len()).then(|| outcomes[k])
+    }
+
+    /// Which item is in view, given that one is (by cumulative
+    /// probability, from the `in_view` stream).
+    fn look_given_one(&self, in_view: &mut ChaCha8Rng) -> Option<Outcome> {
+        let outcomes = &self.legs.in_view.outcomes;
+        let total = *self.in_view_cdf.last()?;
+        let w = in_view.random::<f64>() * total;
+        let k = self.in_view_cdf.partition_point(|c| *c <= w);
+        Some(outcomes[k.min(outcomes.len() - 1)])
     }
 }
 
@@ -314,61 +340,237 @@ fn trip_plan(
     setup: &Setup,
     start: Start,
     exit: usize,
-    rivals: usize,
+    race: Race,
     rng: &mut Streams,
 ) -> Vec<(usize, Step)> {
     let legs = &setup.legs;
     let u: f64 = rng.trips.random();
-    let seen = match start {
-        Start::Rim => setup.look(&mut rng.in_view),
-        Start::Lattice => None,
+    // The first look races the robots that left the rim in its tick, or,
+    // with the chases, the earlier departures making for its item.
+    let (seen, first) = match (start, race) {
+        (Start::Lattice, _) => (None, First::SameTick(0)),
+        (Start::Rim, Race::SameTick(rivals)) => {
+            (setup.look(&mut rng.in_view), First::SameTick(rivals))
+        }
+        (Start::Rim, Race::Chase { book, robot, tick }) => {
+            match book.look(setup, robot, tick, rng) {
+                Some((o, lost_at)) => (Some(o), First::Decided(lost_at)),
+                None => (None, First::SameTick(0)),
+            }
+        }
     };
+    let Some(o) = seen else {
+        let w: f64 = rng.on_leg.random();
+        let draws = PlanDraws {
+            trips: &mut rng.trips,
+            contests: &mut rng.contests,
+        };
+        let laws = (&setup.delivery, &setup.homing);
+        return search_plan(legs, exit, &setup.unseen, (u, w), laws, draws);
+    };
+    in_view_plan(setup, o, 0, first, rng)
+}
+
+/// How the first look of a trip from the rim ends: by the same-tick race
+/// with `rivals` and the Poisson stream of takers, or as the chase
+/// decided (`Chases::enter`): the item grabbed, or lost at this age.
+enum First {
+    SameTick(usize),
+    Decided(Option<usize>),
+}
+
+/// Whom a trip's first look races: the robots that left the rim in its
+/// tick, or (`Options::chases`) the book of chases at tick `tick`.
+enum Race<'a> {
+    SameTick(usize),
+    Chase {
+        book: &'a mut Chases,
+        robot: usize,
+        tick: usize,
+    },
+}
+
+/// The plan from age `at` of a robot with item `o` in view: it captures
+/// the item and delivers it, or loses it to another robot, and then
+/// another item may be in view at once from where it stood
+/// (`TripKernels::new`; [`after_loss`]).
+fn in_view_plan(
+    setup: &Setup,
+    o: Outcome,
+    at: usize,
+    first: First,
+    rng: &mut Streams,
+) -> Vec<(usize, Step)> {
+    let legs = &setup.legs;
+    let mut plan = Vec::with_capacity(3);
+    let home = if rng.on_leg.random::<f64>() < legs.in_view_own_gap {
+        Step::AtOwnGap
+    } else {
+        Step::AtRim
+    };
+    plan.push((at, Step::To(State::Capture)));
+    let lost_at = match first {
+        First::Decided(lost_at) => lost_at,
+        First::SameTick(rivals) => {
+            let win = legs.same_tick_win(rivals);
+            let beaten = win < 1.0 && rng.contests.random::<f64>() >= win;
+            let lost =
+                beaten || o.contest.lost > 0.0 && rng.contests.random::<f64>() < o.contest.lost;
+            lost.then(|| {
+                at + if beaten {
+                    legs.same_tick_loss_after(o.capture)
+                } else {
+                    o.lost_after
+                }
+            })
+        }
+    };
+    match lost_at {
+        None => {
+            plan.push((at + o.capture, Step::To(State::Delivery)));
+            plan.push((at + o.capture + o.delivery, home));
+        }
+        Some(at) => plan.extend(after_loss(setup, at, rng)),
+    }
+    plan
+}
+
+/// The plan of a robot that lost its item to another robot at age `at`:
+/// back to Search; another item may be in view at once from where it
+/// stood (its race the Poisson stream's), else it searches from there,
+/// its clock since the start running.
+fn after_loss(setup: &Setup, at: usize, rng: &mut Streams) -> Vec<(usize, Step)> {
+    let legs = &setup.legs;
+    let mut plan = vec![(at, Step::To(State::Search))];
+    if at <= legs.timeout {
+        if let Some(next) = setup.look(&mut rng.in_view) {
+            plan.extend(in_view_plan(setup, next, at, First::SameTick(0), rng));
+            return plan;
+        }
+    }
+    let (u, w) = (rng.contests.random(), rng.on_leg.random());
     let draws = PlanDraws {
         trips: &mut rng.trips,
         contests: &mut rng.contests,
     };
     let laws = (&setup.delivery, &setup.homing);
-    let Some(mut o) = seen else {
-        let w: f64 = rng.on_leg.random();
-        return search_plan(legs, exit, &setup.unseen, (u, w), laws, draws);
-    };
-    // Lost to another robot, another item may be in view at once from
-    // where it stood (`TripKernels::new`); else it searches from there.
-    let mut plan = Vec::with_capacity(3);
-    let mut at = 0;
-    // The first look races the robots that left the rim in its tick.
-    let mut same_tick = rivals;
-    loop {
-        let home = if rng.on_leg.random::<f64>() < legs.in_view_own_gap {
-            Step::AtOwnGap
-        } else {
-            Step::AtRim
-        };
-        plan.push((at, Step::To(State::Capture)));
-        let win = legs.same_tick_win(std::mem::take(&mut same_tick));
-        let beaten = win < 1.0 && draws.contests.random::<f64>() >= win;
-        let lost =
-            beaten || o.contest.lost > 0.0 && draws.contests.random::<f64>() < o.contest.lost;
-        if !lost {
-            plan.push((at + o.capture, Step::To(State::Delivery)));
-            plan.push((at + o.capture + o.delivery, home));
-            return plan;
+    plan.extend(search_plan(legs, at, &setup.unseen, (u, w), laws, draws));
+    plan
+}
+
+/// The chases of the finite version (`Options::chases`, docs/model.md
+/// 13.2 "Chases"): every robot that left the rim with an item in view and
+/// is making for it, the first to touch it of those that left for it.
+/// Departures come in bursts (a rise of F, a T3 window), so a robot that
+/// leaves with an item in view often finds others already on their way to
+/// it; the Poisson stream of takers, independent of the capturer, misses
+/// that. Here a departure with an item in view makes for the item of each
+/// open chase with the chance that two robots on the rim, each with an
+/// item in view, have the same one nearest (`TripLegs::same_target`), the
+/// chases in the order they opened; it then races the chase's leader by
+/// their touching ticks (a tie by a fair draw among the tied), and the
+/// loser goes back to Search at the winner's touch. The searchers' share
+/// of the takers stays a Poisson stream (`Layout::searchers_take_rate`),
+/// drawn first: a capture lost to a searcher opens no chase.
+#[derive(Default)]
+struct Chases {
+    /// The leader of every chase still open (its touch to come).
+    leaders: Vec<Chaser>,
+    /// The leaders beaten by the last `look`: their plans are revised.
+    beaten: Vec<(Chaser, usize)>,
+    /// Departures from the rim so far, and of them those that left while
+    /// a chase was open.
+    departures: usize,
+    beside_open: usize,
+    /// Of those, the ones that made for an open chase's item.
+    joined: usize,
+}
+
+/// A robot making for an item in view: when it left, and the ticks of its
+/// plan's delivery and homing steps (its touch and its arrival).
+#[derive(Clone, Copy, Debug)]
+struct Chaser {
+    robot: usize,
+    left: usize,
+    touch: usize,
+    home: usize,
+}
+
+impl Chases {
+    /// What robot `robot`, leaving the rim at tick `tick`, has in view, and
+    /// how its race for it ends: the age at which it loses the item, or
+    /// `None` if it is the first to touch it (for now: a later departure
+    /// may yet beat it, `beaten`). `None` overall: nothing in view.
+    ///
+    /// With chases open it makes for each one's item with the chance
+    /// `s1` that a robot beside one making for an item has the same one
+    /// (`TripLegs::beside_a_target`), in the order they opened; failing
+    /// those, for another item with the chance `s2 / (1 - s1)` that it has
+    /// another one in view then. With none open, an item is in view with
+    /// the chance that keeps the departures' share with an item in view
+    /// the layout's p (`InView::chance`): with the share f of this run's
+    /// departures so far that left beside an open chase, `(p - f (s1 +
+    /// s2)) / (1 - f)`. (The chased items are part of the layout's field:
+    /// a departure beside one sees more than p, so the others see less.)
+    /// Its capture is drawn from the in-view law.
+    fn look(
+        &mut self,
+        setup: &Setup,
+        robot: usize,
+        tick: usize,
+        rng: &mut Streams,
+    ) -> Option<(Outcome, Option<usize>)> {
+        self.leaders.retain(|c| c.touch > tick);
+        let p = setup.legs.in_view.chance();
+        if p <= 0.0 {
+            return None;
         }
-        at += if beaten {
-            legs.same_tick_loss_after(o.capture)
-        } else {
-            o.lost_after
-        };
-        plan.push((at, Step::To(State::Search)));
-        if at <= legs.timeout {
-            if let Some(next) = setup.look(&mut rng.in_view) {
-                o = next;
-                continue;
+        let (s1, s2) = setup.legs.beside_a_target();
+        let f = self.beside_open as f64 / self.departures.max(1) as f64;
+        self.departures += 1;
+        let joined = if self.leaders.is_empty() {
+            let alone = ((p - f * (s1 + s2)) / (1.0 - f).max(1e-12)).clamp(0.0, 1.0);
+            if rng.in_view.random::<f64>() >= alone {
+                return None;
             }
+            None
+        } else {
+            self.beside_open += 1;
+            let joined = (0..self.leaders.len()).find(|_| rng.in_view.random::<f64>() < s1);
+            self.joined += usize::from(joined.is_some());
+            let other = s2 / (1.0 - s1).max(1e-12);
+            if joined.is_none() && rng.in_view.random::<f64>() >= other {
+                return None;
+            }
+            joined
+        };
+        let o = setup.look_given_one(&mut rng.in_view)?;
+        // The searchers' share of the takers first: a capture they beat
+        // opens no chase.
+        let dt = setup.dt;
+        let by_searcher = Contest::new(o.searcher_rate, o.capture as f64 * dt);
+        if by_searcher.lost > 0.0 && rng.contests.random::<f64>() < by_searcher.lost {
+            return Some((o, Some(by_searcher.lost_after_ticks(dt))));
         }
-        let (u, w) = (draws.contests.random(), rng.on_leg.random());
-        plan.extend(search_plan(legs, at, &setup.unseen, (u, w), laws, draws));
-        return plan;
+        let me = Chaser {
+            robot,
+            left: tick,
+            touch: tick + o.capture.max(1),
+            home: tick + (o.capture + o.delivery).max(1),
+        };
+        let Some(k) = joined else {
+            self.leaders.push(me);
+            return Some((o, None));
+        };
+        let leader = self.leaders[k];
+        let wins = me.touch < leader.touch
+            || me.touch == leader.touch && rng.contests.random::<f64>() < 0.5;
+        if !wins {
+            return Some((o, Some(leader.touch - tick)));
+        }
+        self.beaten.push((leader, me.touch));
+        self.leaders[k] = me;
+        Some((o, None))
     }
 }
 
@@ -436,6 +638,7 @@ pub fn run(cfg: &Config, policy: PolicyKind, setup: &Setup, stride: usize, seed:
     // arrivals with the count since each left.
     let mut got_in = 0usize;
     let mut own_gap_lags: Vec<(f64, ReturnLag)> = Vec::new();
+    let mut chases = Chases::default();
 
     for k in 1..=steps {
         exiting -= exits_ending[k];
@@ -600,7 +803,25 @@ pub fn run(cfg: &Config, policy: PolicyKind, setup: &Setup, stride: usize, seed:
                     exiting += 1;
                     exits_ending[(k + exit + 1).min(horizon)] += 1;
                 }
-                let plan = trip_plan(setup, start, exit, rivals, &mut rng);
+                let race = if setup.chases {
+                    Race::Chase {
+                        book: &mut chases,
+                        robot: i,
+                        tick: k,
+                    }
+                } else {
+                    Race::SameTick(rivals)
+                };
+                let plan = trip_plan(setup, start, exit, race, &mut rng);
+                // Leaders it beat lose at its touch (`Chases`).
+                for (c, lost) in std::mem::take(&mut chases.beaten) {
+                    for t in [c.touch, c.home] {
+                        calendar[t.min(horizon)].retain(|(j, _)| *j != c.robot);
+                    }
+                    for (age, to) in after_loss(setup, lost - c.left, &mut rng) {
+                        calendar[(c.left + age.max(1)).min(horizon)].push((c.robot, to));
+                    }
+                }
                 // The robots it held at the rim go in next tick.
                 trapped.retain(|t| {
                     let held = t.beside.contains(&i);
@@ -687,7 +908,7 @@ mod tests {
             let (mut delivered, mut losses, mut sq) = (0usize, 0usize, 0.0);
             for _ in 0..n {
                 let exit = setup.exit_rim.sample(&mut rng.trips);
-                let plan = trip_plan(&setup, Start::Rim, exit, rivals, &mut rng);
+                let plan = trip_plan(&setup, Start::Rim, exit, Race::SameTick(rivals), &mut rng);
                 let lost = plan
                     .windows(2)
                     .filter(|w| {
@@ -722,14 +943,86 @@ mod tests {
         let cfg = Config::default();
         for policy in PolicyKind::ALL {
             let sol = solve(&cfg, policy, Options::default());
-            let setup = Setup::new(&cfg, sol.feedback, sol.encounters.clone(), true);
-            let a = run(&cfg, policy, &setup, 10, 7);
-            let b = run(&cfg, policy, &setup, 10, 7);
-            assert_eq!(a.food, b.food);
-            for j in 0..a.food.len() {
-                let total: f64 = a.occupancy.iter().map(|o| o[j]).sum();
-                assert_eq!(total, 15.0);
+            for chases in [false, true] {
+                let setup = Setup::new(&cfg, sol.feedback, sol.encounters.clone(), true)
+                    .with_chases(chases);
+                let a = run(&cfg, policy, &setup, 10, 7);
+                let b = run(&cfg, policy, &setup, 10, 7);
+                assert_eq!(a.food, b.food);
+                for j in 0..a.food.len() {
+                    let total: f64 = a.occupancy.iter().map(|o| o[j]).sum();
+                    assert_eq!(total, 15.0);
+                }
             }
         }
+    }
+
+    #[test]
+    fn chases_keep_the_in_view_share_and_race_by_touch() {
+        // Departures in pairs, a tick apart, the pairs 2,000 ticks apart
+        // (every chase closed): the second of a pair leaves beside at most
+        // one open chase. Statistics over 100,000 pairs, each within four
+        // standard errors: the share of departures with an item in view is
+        // the layout's p (the first of a pair looks alone, with the chance
+        // that makes up for the second's, `Chases::look`); a second beside
+        // an open chase makes for its item with chance s1. Every race is
+        // decided by the touching ticks: a loser loses at the winner's
+        // touch, a beaten leader is handed over at the newcomer's.
+        let cfg = Config {
+            n_robots: 30,
+            ..Config::default()
+        };
+        let sol = solve(&cfg, PolicyKind::Rtsm, Options::default());
+        let setup = Setup::new(&cfg, sol.feedback, sol.encounters.clone(), true).with_chases(true);
+        let p = setup.legs.in_view.chance();
+        let (s1, s2) = setup.legs.beside_a_target();
+        assert!(p > 0.05 && s1 > 0.05 && s2 > 0.05, "{p} {s1} {s2}");
+        let mut book = Chases::default();
+        let mut rng = Streams::new(3);
+        let pairs = 100_000;
+        let (mut seen, mut beside) = (0usize, 0usize);
+        for n in 0..pairs {
+            let tick = 2_000 * (n + 1);
+            let first = book.look(&setup, 0, tick, &mut rng);
+            seen += usize::from(first.is_some());
+            let open = book.leaders.len();
+            assert!(open <= 1);
+            let second = book.look(&setup, 1, tick + 1, &mut rng);
+            seen += usize::from(second.is_some());
+            if open == 1 {
+                beside += 1;
+            }
+            let Some((o, lost_at)) = second else {
+                continue;
+            };
+            let beaten = std::mem::take(&mut book.beaten);
+            let touch = tick + 1 + o.capture.max(1);
+            match (lost_at, beaten.as_slice()) {
+                // Lost, to a searcher or to the leader (at its touch, no
+                // later than its own).
+                (Some(age), []) => {
+                    let leader = book.leaders.iter().find(|c| c.robot == 0);
+                    if let Some(leader) = leader.filter(|c| c.touch == tick + 1 + age) {
+                        assert!(leader.touch <= touch);
+                    }
+                }
+                // It beat the leader: handed over at its touch.
+                (None, [(leader, at)]) => {
+                    assert_eq!(*at, touch);
+                    assert!(touch <= leader.touch);
+                    assert_eq!(book.leaders.len(), 1);
+                    assert_eq!(book.leaders[0].robot, 1);
+                }
+                (None, []) => {}
+                other => panic!("{other:?}"),
+            }
+        }
+        let share = seen as f64 / (2 * pairs) as f64;
+        let se = (p * (1.0 - p) / (2 * pairs) as f64).sqrt();
+        assert!((share - p).abs() < 4.0 * se, "{share} vs {p}");
+        assert_eq!(book.beside_open, beside);
+        let rate = book.joined as f64 / beside as f64;
+        let se = (s1 * (1.0 - s1) / beside as f64).sqrt();
+        assert!((rate - s1).abs() < 4.0 * se, "{rate} vs {s1}");
     }
 }

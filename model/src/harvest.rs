@@ -388,6 +388,14 @@ impl Layout {
     /// legs still searching at x (no nearer than the seeing radius, where
     /// legs begin).
     pub fn take_rate(&self, d: f64) -> f64 {
+        self.searchers_take_rate(d) + self.departures * self.seen_from(d)
+    }
+
+    /// `take_rate` less the departures that see the item from where they
+    /// stood: the rate at which searchers (outward legs and roaming) take
+    /// an item at distance `d`. The finite version's chases
+    /// (`Options::chases`) race those departures one by one instead.
+    pub fn searchers_take_rate(&self, d: f64) -> f64 {
         let rc = self.camera;
         let searching: f64 = front_arc()
             .iter()
@@ -397,7 +405,7 @@ impl Layout {
                 w * self.searching_at(x)
             })
             .sum();
-        self.radial * searching / d + self.background + self.departures * self.seen_from(d)
+        self.radial * searching / d + self.background
     }
 
     pub fn density(&self, d: f64) -> f64 {
@@ -660,10 +668,12 @@ pub struct Outcome {
     /// The race for the item with the other robots that take it
     /// (`competition`): lost with chance `contest.lost`, after
     /// `lost_after` ticks of Capture; its item is taken at `take_rate`
-    /// per second (`Layout::take_rate`).
+    /// per second (`Layout::take_rate`), by searchers alone at
+    /// `searcher_rate` (`Layout::searchers_take_rate`).
     pub contest: Contest,
     pub lost_after: usize,
     pub take_rate: f64,
+    pub searcher_rate: f64,
 }
 
 impl InView {
@@ -684,7 +694,7 @@ impl InView {
         for k in 0..VIEW_RINGS {
             let rho = (k as f64 + 0.5) * dr;
             // The ring's cells: expected items, and each one's outcome.
-            let cells: Vec<(f64, usize, usize, Contest, f64)> = (0..VIEW_DIRECTIONS)
+            let cells: Vec<(f64, usize, usize, Contest, [f64; 2])> = (0..VIEW_DIRECTIONS)
                 .filter_map(|j| {
                     let phi = (j as f64 + 0.5) * dphi;
                     // The spot at (spot, 0) from the centre; phi = 0 points outwards.
@@ -701,7 +711,14 @@ impl InView {
                     let delivery = ((d - cfg.nest_radius).max(0.0) + depth) / v;
                     let take = layout.take_rate(d);
                     let contest = Contest::new(take, capture);
-                    (items > 0.0).then_some((items, ticks(capture), ticks(delivery), contest, take))
+                    let rates = [take, layout.searchers_take_rate(d)];
+                    (items > 0.0).then_some((
+                        items,
+                        ticks(capture),
+                        ticks(delivery),
+                        contest,
+                        rates,
+                    ))
                 })
                 .collect();
             let ring: f64 = cells.iter().map(|c| c.0).sum();
@@ -710,7 +727,7 @@ impl InView {
             }
             // Nearest in this ring: beyond the rings inside, not beyond this one.
             let p = (-seen).exp() - (-(seen + ring)).exp();
-            for (items, capture, delivery, contest, take_rate) in cells {
+            for (items, capture, delivery, contest, [take_rate, searcher_rate]) in cells {
                 outcomes.push(Outcome {
                     capture,
                     delivery,
@@ -718,6 +735,7 @@ impl InView {
                     contest,
                     lost_after: contest.lost_after_ticks(dt),
                     take_rate,
+                    searcher_rate,
                 });
             }
             seen += ring;

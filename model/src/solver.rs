@@ -51,6 +51,11 @@ pub struct Options {
     /// (`threading::ReturnLag`, docs/model.md 13.2 "The gap meanwhile");
     /// off, the spot is always free. Off by default, under trial (13.6).
     pub gap_fills: bool,
+    /// The finite version's departures with an item in view race the
+    /// earlier departures making for it one by one (`finite`'s chases,
+    /// docs/model.md 13.2 "Chases"); off, by the same-tick race and the
+    /// Poisson stream of takers. The rate equations keep the latter.
+    pub chases: bool,
 }
 
 impl Default for Options {
@@ -62,6 +67,7 @@ impl Default for Options {
             food_spread: false,
             crowd_exit: false,
             gap_fills: false,
+            chases: false,
         }
     }
 }

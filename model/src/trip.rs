@@ -52,6 +52,7 @@ pub struct TripLegs {
     /// ((ticks, chance)) that a same-tick race's loss time is read from.
     pub view_field: ViewField,
     same_target: std::sync::OnceLock<f64>,
+    beside_a_target: std::sync::OnceLock<(f64, f64)>,
     pub in_view_captures: Vec<(usize, f64)>,
     pub delivery: TickPmf,
     pub deposit: usize,
@@ -233,9 +234,10 @@ fn delay_captures(outcomes: &[Outcome], delay: &TickPmf, dt: f64) -> Vec<Outcome
     let longest = delays.last().map_or(0, |d| d.0);
     let captures = outcomes.iter().map(|o| o.capture).max().unwrap_or(0) + longest + 1;
     let deliveries = outcomes.iter().map(|o| o.delivery).max().unwrap_or(0) + 1;
-    // (p, p lost, p lost x seconds to the loss, p x take rate) by
-    // (capture, delivery) ticks, dense: the merge's order is the ticks'.
-    let mut merged = vec![[0.0f64; 4]; captures * deliveries];
+    // (p, p lost, p lost x seconds to the loss, p x take rate, p x the
+    // searchers' take rate) by (capture, delivery) ticks, dense: the
+    // merge's order is the ticks'.
+    let mut merged = vec![[0.0f64; 5]; captures * deliveries];
     let mut add = |o: &Outcome, capture: usize, p: f64| {
         let c = Contest::new(o.take_rate, capture as f64 * dt);
         let m = &mut merged[capture * deliveries + o.delivery];
@@ -243,6 +245,7 @@ fn delay_captures(outcomes: &[Outcome], delay: &TickPmf, dt: f64) -> Vec<Outcome
         m[1] += p * c.lost;
         m[2] += p * c.lost * c.lost_after_s;
         m[3] += p * o.take_rate;
+        m[4] += p * o.searcher_rate;
     };
     for o in outcomes {
         let mut kept = 0.0;
@@ -273,6 +276,7 @@ fn delay_captures(outcomes: &[Outcome], delay: &TickPmf, dt: f64) -> Vec<Outcome
                 contest,
                 lost_after: contest.lost_after_ticks(dt),
                 take_rate: m[3] / m[0],
+                searcher_rate: m[4] / m[0],
             }
         })
         .collect()
@@ -371,6 +375,7 @@ impl TripLegs {
             roaming_contest,
             view_field,
             same_target: std::sync::OnceLock::new(),
+            beside_a_target: std::sync::OnceLock::new(),
             in_view_captures,
             delivery: laws.delivery.delayed(arrival_delay, dt),
             deposit: ticks(cfg.deposit_time),
@@ -422,6 +427,13 @@ impl TripLegs {
         *self
             .same_target
             .get_or_init(|| self.view_field.same_target())
+    }
+
+    /// `ViewField::beside_a_target` of the trip's view field.
+    pub fn beside_a_target(&self) -> (f64, f64) {
+        *self
+            .beside_a_target
+            .get_or_init(|| self.view_field.beside_a_target())
     }
 
     /// The ticks into its capture at which a capture of `capture` ticks
@@ -830,6 +842,7 @@ mod tests {
             roaming_contest: (Contest::default(), 1),
             view_field: ViewField::default(),
             same_target: std::sync::OnceLock::new(),
+            beside_a_target: std::sync::OnceLock::new(),
             in_view_captures: Vec::new(),
             delivery,
             deposit: 10,
@@ -883,6 +896,7 @@ mod tests {
             contest: lost(0.5),
             lost_after: 2,
             take_rate: 0.0,
+            searcher_rate: 0.0,
         }];
         let k = TripKernels::new(&l, Start::Rim);
         for a in 0..k.len() {
@@ -915,6 +929,7 @@ mod tests {
             contest: Contest::new(0.05, capture as f64 * 0.1),
             lost_after: 1,
             take_rate: 0.05,
+            searcher_rate: 0.02,
         };
         let before = [o(10, 3, 0.2), o(20, 4, 0.1)];
         let held = TickPmf::fixed(0).retried(&TickPmf::fixed(5), 0.4);

@@ -352,7 +352,8 @@ pub fn compare_solution(
         solution.feedback,
         solution.encounters.clone(),
         solution.options.congestion,
-    );
+    )
+    .with_chases(solution.options.chases);
     let finite: Vec<RunCurves> = (0..FINITE_SAMPLES as u64)
         .into_par_iter()
         .map(|r| {
