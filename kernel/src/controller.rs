@@ -37,6 +37,7 @@ use crate::heading::{self, allowed, wrap, FreeSet};
 use crate::sim::Sim;
 use crate::trace::{EventKind, EventRecord, FoodRecord, Record, ReportRecord};
 use crate::world::{AfterTurn, Maneuver, State};
+use nalgebra::Rotation2;
 use rand::Rng;
 use smallvec::SmallVec;
 use std::f64::consts::FRAC_PI_4;
@@ -53,6 +54,28 @@ pub(crate) struct Motion {
     /// Heading at the start of the motion (for a translation, its direction).
     pub heading: f64,
     pub omega: f64,
+    /// `Rotation2::new(heading)` when the caller already has it (see
+    /// [`Motion::along`]), for the robot to keep (`Robot::set_turn_rotated`).
+    pub rot: Option<Rotation2<f64>>,
+}
+
+impl Motion {
+    /// Driving along `heading` at `speed`: `unit(heading) * speed`, with
+    /// the heading's rotation, from one sine and cosine. `unit(h)` is
+    /// `(cos h, sin h)` and `Rotation2::new(h)` is `[cos h, -sin h; sin h,
+    /// cos h]` of the same `f64::sin` and `f64::cos`, so the rotation's
+    /// first column is `unit(h)` bit for bit, and the robot need not take
+    /// the sine and cosine again to keep its rotation.
+    pub fn along(heading: f64, speed: f64) -> Self {
+        let rot = Rotation2::new(heading);
+        let m = rot.matrix();
+        Motion {
+            v: Vec2::new(m[(0, 0)], m[(1, 0)]) * speed,
+            heading,
+            omega: 0.0,
+            rot: Some(rot),
+        }
+    }
 }
 
 /// What started a manoeuvre.
@@ -467,6 +490,7 @@ impl Sim<'_> {
             v,
             heading: wrap(r.heading_at(self.now.t)),
             omega: 0.0,
+            rot: None,
         };
         let until = crate::sim::tick_after(t, self.cfg.control_period);
         let state = r.state;
@@ -678,11 +702,7 @@ impl Sim<'_> {
             // speed for the period while its body turns by rate * dt.
             let dir = wrap(h);
             let state = self.world.robots[i].state;
-            let m = Motion {
-                v: heading::unit(dir) * self.world.speed,
-                heading: dir,
-                omega: 0.0,
-            };
+            let m = Motion::along(dir, self.world.speed);
             let from = wrap(h);
             self.set_motion(
                 i,
@@ -713,6 +733,7 @@ impl Sim<'_> {
                 v: d * (self.world.speed / dist),
                 heading: d.y.atan2(d.x),
                 omega: 0.0,
+                rot: None,
             };
             self.set_motion(i, m, state, maneuver);
         } else {
@@ -759,6 +780,7 @@ impl Sim<'_> {
             v: Vec2::zeros(),
             heading: h,
             omega: delta.signum() * rate,
+            rot: None,
         };
         let target = h + delta - delta.signum() * slip;
         self.set_motion(
@@ -797,11 +819,7 @@ impl Sim<'_> {
     /// Drives straight on heading `h`.
     fn drive(&mut self, i: usize, h: f64, maneuver: Maneuver) {
         let state = self.world.robots[i].state;
-        let m = Motion {
-            v: heading::unit(h) * self.world.speed,
-            heading: h,
-            omega: 0.0,
-        };
+        let m = Motion::along(h, self.world.speed);
         self.set_motion(i, m, state, maneuver);
     }
 
@@ -812,6 +830,7 @@ impl Sim<'_> {
             v: Vec2::zeros(),
             heading: wrap(h),
             omega: 0.0,
+            rot: None,
         };
         self.set_motion(i, m, state, maneuver);
     }
@@ -935,6 +954,7 @@ impl Sim<'_> {
             v: r.v,
             heading: r.heading_at(self.now.t),
             omega: r.omega,
+            rot: None,
         };
         let maneuver = r.maneuver;
         self.set_motion(i, m, state, maneuver);
@@ -970,7 +990,7 @@ impl Sim<'_> {
         r.seg_p0 = p;
         r.v = m.v;
         self.grid.set_motion(i, p, m.v, t);
-        r.set_turn(m.heading, m.omega);
+        r.set_turn_rotated(m.heading, m.omega, m.rot);
         r.epoch += 1;
         if state != old_state {
             r.state = state;

@@ -307,10 +307,32 @@ impl Robot {
     /// that does not turn, the heading's rotation).
     #[inline]
     pub fn set_turn(&mut self, heading: f64, omega: f64) {
+        self.set_turn_rotated(heading, omega, None);
+    }
+
+    /// [`Robot::set_turn`], given `Rotation2::new(heading)` when the caller
+    /// has it already (a drive's velocity is that rotation's first column):
+    /// kept as it is, so no second sine and cosine of the same angle.
+    #[inline]
+    pub(crate) fn set_turn_rotated(
+        &mut self,
+        heading: f64,
+        omega: f64,
+        rot: Option<nalgebra::Rotation2<f64>>,
+    ) {
+        // The kept rotation is already `Rotation2::new(heading)` when the
+        // robot did not turn and keeps the same heading, bit for bit (a
+        // change of state, a stop).
+        let same = self.omega == 0.0 && self.heading.to_bits() == heading.to_bits();
         self.heading = heading;
         self.omega = omega;
         if omega == 0.0 {
-            self.rot = nalgebra::Rotation2::new(heading);
+            match rot {
+                Some(rot) => self.rot = rot,
+                None if same => {}
+                None => self.rot = nalgebra::Rotation2::new(heading),
+            }
+            debug_assert_eq!(self.rot, nalgebra::Rotation2::new(heading));
         }
     }
 
