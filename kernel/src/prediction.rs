@@ -280,6 +280,9 @@ impl Earliest {
         self.best.map_or(f64::INFINITY, |(bt, _, _)| bt)
     }
 
+    /// Inlined: called for every candidate (a dozen per prediction), and
+    /// most calls lose on their time alone.
+    #[inline(always)]
     fn offer(&mut self, t: f64, ev: Event, partner: u64) {
         let slot = self.slot;
         // A reverse ray contact's actor is the other robot, not the slot's.
