@@ -34,6 +34,7 @@
 use crate::event_queue::Event;
 use crate::geometry::Vec2;
 use crate::heading::{self, allowed, wrap, FreeSet};
+use crate::ir_ring::Hits;
 use crate::sim::Sim;
 use crate::trace::{EventKind, EventRecord, FoodRecord, Record, ReportRecord};
 use crate::world::{AfterTurn, Maneuver, State};
@@ -305,7 +306,8 @@ impl Sim<'_> {
             let r = &self.world.robots[i];
             (r.pos(t), r.body_heading(t))
         };
-        let mut hits = self.read_ring(i);
+        let mut hits = Hits::new();
+        self.read_ring(i, &mut hits);
         if !hits.iter().any(|x| self.ring.is_front(x.sensor)) {
             // The event found the obstacle on a front ray; rounding may hide
             // it from the instant reading by a hair. Light the front ray
@@ -389,30 +391,33 @@ impl Sim<'_> {
         }
     }
 
-    /// The ring of robot `i` now, against every robot near enough to be seen.
-    fn read_ring(&self, i: usize) -> crate::ir_ring::Hits {
+    /// The ring of robot `i` now, against every robot near enough to be
+    /// seen, into `hits` (the caller's, so the reading is not copied out).
+    fn read_ring(&self, i: usize, hits: &mut Hits) {
         let t = self.now.t;
         let r = &self.world.robots[i];
         let p = r.pos(t);
         let reach2 = self.ring.reach() * self.ring.reach();
         // On the stack: a ring's reach holds a dozen bodies at most.
-        let mut others: SmallVec<[(usize, Vec2); 16]> = self
-            .grid
-            .members_near(self.grid.robot_cell(i))
-            .filter(|m| m.id as usize != i)
-            .map(|m| (m.id as usize, m.pos(t)))
-            .filter(|(_, c)| (c - p).norm_squared() <= reach2 * (1.0 + 1e-12))
-            .collect();
+        // Extended in place: `collect` built the vector and then moved it.
+        let mut others = SmallVec::<[(usize, Vec2); 16]>::new();
+        others.extend(
+            self.grid
+                .members_near(self.grid.robot_cell(i))
+                .filter(|m| m.id as usize != i)
+                .map(|m| (m.id as usize, m.pos(t)))
+                .filter(|(_, c)| (c - p).norm_squared() <= reach2 * (1.0 + 1e-12)),
+        );
         others.sort_unstable_by_key(|o| o.0);
         self.ring
-            .read_turned(p, &r.body_rotation_at(t), &others, self.world.side)
+            .read_into(p, &r.body_rotation_at(t), &others, self.world.side, hits);
     }
 
     /// Whether a front sensor of robot `i` is lit now.
     fn front_lit(&self, i: usize) -> bool {
-        self.read_ring(i)
-            .iter()
-            .any(|x| self.ring.is_front(x.sensor))
+        let mut hits = Hits::new();
+        self.read_ring(i, &mut hits);
+        hits.iter().any(|x| self.ring.is_front(x.sensor))
     }
 
     /// The reference's "target reachable": a capturing robot can touch its
@@ -441,7 +446,9 @@ impl Sim<'_> {
             return false;
         }
         let window = std::f64::consts::PI / 6.0;
-        !self.read_ring(i).iter().any(|x| {
+        let mut hits = Hits::new();
+        self.read_ring(i, &mut hits);
+        !hits.iter().any(|x| {
             let reading = crate::ir_ring::foot_bot_reading(x.distance);
             wrap(self.ring.angles[x.sensor] - bearing).abs() <= window
                 && -reading.ln() < need + 0.01
@@ -548,7 +555,8 @@ impl Sim<'_> {
 
     /// What lights robot `i`'s front cone (the nearest robot, else a wall).
     fn front_cause(&self, i: usize) -> Trigger {
-        let hits = self.read_ring(i);
+        let mut hits = Hits::new();
+        self.read_ring(i, &mut hits);
         let front = hits.iter().filter(|x| self.ring.is_front(x.sensor));
         match front
             .filter_map(|x| x.robot.map(|j| (x.distance, j)))

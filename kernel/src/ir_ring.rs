@@ -229,6 +229,22 @@ impl Ring {
         side: f64,
     ) -> Hits {
         let mut hits = Hits::new();
+        self.read_into(p, rot, others, side, &mut hits);
+        hits
+    }
+
+    /// [`Ring::read_turned`] into `hits` (cleared first): a reading is
+    /// some 800 bytes on the stack, and returned by value it was copied
+    /// out (a `memcpy` per reading, in each function it passed through).
+    pub fn read_into(
+        &self,
+        p: Vec2,
+        rot: &Rotation2<f64>,
+        others: &[(usize, Vec2)],
+        side: f64,
+        hits: &mut Hits,
+    ) {
+        hits.clear();
         // A ray meets a wall only within `s1` of the centre (`ray_wall`):
         // the walls further away are left out, with a margin far above
         // rounding, so no reading changes.
@@ -241,9 +257,14 @@ impl Ring {
             }
         }
         if others.is_empty() && n_walls == 0 {
-            return hits;
+            return;
         }
-        let offsets: smallvec::SmallVec<[Vec2; 16]> = others.iter().map(|&(_, c)| c - p).collect();
+        // Extended in place: `collect` built the vector and then moved it.
+        let mut offsets = smallvec::SmallVec::<[Vec2; 16]>::new();
+        offsets.extend(others.iter().map(|&(_, c)| c - p));
+        // One slice for every ray (a `SmallVec` finds its buffer anew at
+        // each use).
+        let offsets = offsets.as_slice();
         for k in 0..self.angles.len() {
             let u = self.dir(k, rot);
             let mut best: Option<Hit> = None;
@@ -268,7 +289,7 @@ impl Ring {
                     });
                 }
             };
-            for (&(j, c), &d) in others.iter().zip(&offsets) {
+            for (&(j, c), &d) in others.iter().zip(offsets) {
                 if let Some(d) = self.ray_disc_at(u, p, c, d) {
                     offer(d, Some(j));
                 }
@@ -282,7 +303,6 @@ impl Ring {
                 hits.push(hit);
             }
         }
-        hits
     }
 
     /// Whether sensor `k` is in the front cone.

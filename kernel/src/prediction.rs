@@ -463,8 +463,10 @@ impl Sim<'_> {
                         turning_all_in_disc_span(r.p, g, r.heading, r.omega, c, nest_r, horizon)
                     } else {
                         let rot = r.rotation_at(r.t_ref);
-                        let points: smallvec::SmallVec<[Vec2; 8]> =
-                            self.ground.iter().map(|o| r.p + rot * o).collect();
+                        // Extended in place: `collect` built the vector
+                        // and then moved it (a `memcpy`).
+                        let mut points = smallvec::SmallVec::<[Vec2; 8]>::new();
+                        points.extend(self.ground.iter().map(|o| r.p + rot * o));
                         all_in_disc_span(&points, v, c, nest_r)
                     };
                     span.and_then(|s| cues.when(r.t_ref, s))
