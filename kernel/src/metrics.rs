@@ -152,7 +152,21 @@ impl TickSampler {
 
     /// Samples every tick strictly before `t` (ticks at `t` wait until all
     /// events at `t` are applied). Call before the ledger advances to `t`.
+    ///
+    /// Inlined up to the first tick's test: most events (those at an
+    /// instant already reached) have no tick to sample, and the loop's
+    /// set-up cost more than that test.
+    #[inline]
     pub fn before(&mut self, t: f64, ledger: &Ledger, occupancy: &Occupancy) {
+        if self.next <= self.last && (self.next as f64 * self.dt) < t {
+            self.sample_before(t, ledger, occupancy);
+        }
+    }
+
+    /// [`TickSampler::before`]'s loop (the same test again on its first
+    /// tick, so the same ticks are sampled).
+    #[inline(never)]
+    fn sample_before(&mut self, t: f64, ledger: &Ledger, occupancy: &Occupancy) {
         while self.next <= self.last {
             let tk = self.next as f64 * self.dt;
             if tk >= t {
