@@ -301,13 +301,20 @@ impl Sim<'_> {
     /// turn to a free heading (uniform in Search, nearest the goal for a
     /// side-step), or stall if none is free.
     pub(crate) fn manoeuvre(&mut self, i: usize, trigger: Trigger) {
+        let mut hits = Hits::new();
+        self.read_ring(i, &mut hits);
+        self.manoeuvre_on(i, trigger, &mut hits);
+    }
+
+    /// [`Sim::manoeuvre`] on the ring's reading `hits`, read now (by a
+    /// caller that read it to decide to manoeuvre: the same reading, as
+    /// nothing moved since).
+    fn manoeuvre_on(&mut self, i: usize, trigger: Trigger, hits: &mut Hits) {
         let t = self.now.t;
         let (p, h) = {
             let r = &self.world.robots[i];
             (r.pos(t), r.body_heading(t))
         };
-        let mut hits = Hits::new();
-        self.read_ring(i, &mut hits);
         if !hits.iter().any(|x| self.ring.is_front(x.sensor)) {
             // The event found the obstacle on a front ray; rounding may hide
             // it from the instant reading by a hair. Light the front ray
@@ -413,10 +420,10 @@ impl Sim<'_> {
             .read_into(p, &r.body_rotation_at(t), &others, self.world.side, hits);
     }
 
-    /// Whether a front sensor of robot `i` is lit now.
-    fn front_lit(&self, i: usize) -> bool {
-        let mut hits = Hits::new();
-        self.read_ring(i, &mut hits);
+    /// Whether a front sensor of robot `i` is lit now, by its ring's
+    /// reading into `hits` (kept for the manoeuvre that follows, if any).
+    fn front_lit(&self, i: usize, hits: &mut Hits) -> bool {
+        self.read_ring(i, hits);
         hits.iter().any(|x| self.ring.is_front(x.sensor))
     }
 
@@ -507,8 +514,9 @@ impl Sim<'_> {
     /// A deadlocked robot tries again: if its front cone is still lit it
     /// manoeuvres (not a new avoidance), otherwise it goes on.
     fn retry(&mut self, i: usize) {
-        if self.front_lit(i) {
-            self.manoeuvre(i, Trigger::Retry);
+        let mut hits = Hits::new();
+        if self.front_lit(i, &mut hits) {
+            self.manoeuvre_on(i, Trigger::Retry, &mut hits);
         } else if self.world.robots[i].state.is_goal_directed() {
             self.steer_or_dash(i);
         } else {
@@ -535,11 +543,12 @@ impl Sim<'_> {
             self.steer(i);
             return;
         }
+        let mut hits = Hits::new();
         if self.world.robots[i].state == State::Capture && self.target_reachable(i) {
             self.dash(i);
-        } else if self.front_lit(i) {
-            let cause = self.front_cause(i);
-            self.manoeuvre(i, cause);
+        } else if self.front_lit(i, &mut hits) {
+            let cause = self.front_cause(&hits);
+            self.manoeuvre_on(i, cause, &mut hits);
         } else {
             self.steer(i);
         }
@@ -553,10 +562,9 @@ impl Sim<'_> {
         }
     }
 
-    /// What lights robot `i`'s front cone (the nearest robot, else a wall).
-    fn front_cause(&self, i: usize) -> Trigger {
-        let mut hits = Hits::new();
-        self.read_ring(i, &mut hits);
+    /// What lights a robot's front cone in its reading `hits` (the nearest
+    /// robot, else a wall).
+    fn front_cause(&self, hits: &Hits) -> Trigger {
         let front = hits.iter().filter(|x| self.ring.is_front(x.sensor));
         match front
             .filter_map(|x| x.robot.map(|j| (x.distance, j)))
@@ -570,9 +578,10 @@ impl Sim<'_> {
     /// Search goes on straight ahead (after a retry, or having lost its
     /// item), unless its front cone is lit.
     fn walk_on(&mut self, i: usize) {
-        if self.front_lit(i) {
-            let cause = self.front_cause(i);
-            self.manoeuvre(i, cause);
+        let mut hits = Hits::new();
+        if self.front_lit(i, &mut hits) {
+            let cause = self.front_cause(&hits);
+            self.manoeuvre_on(i, cause, &mut hits);
         } else {
             let h = wrap(self.world.robots[i].body_heading(self.now.t));
             self.drive(i, h, Maneuver::Cruise);
@@ -813,9 +822,10 @@ impl Sim<'_> {
                 self.drive(i, h, Maneuver::SideStep { until });
             }
             AfterTurn::Goal => {
-                if self.ir() && self.front_lit(i) {
-                    let cause = self.front_cause(i);
-                    self.manoeuvre(i, cause);
+                let mut hits = Hits::new();
+                if self.ir() && self.front_lit(i, &mut hits) {
+                    let cause = self.front_cause(&hits);
+                    self.manoeuvre_on(i, cause, &mut hits);
                 } else {
                     self.head_for_goal(i, false, false);
                 }
