@@ -361,6 +361,21 @@ pub fn all_in_disc_span(points: &[Vec2], v: Vec2, c: Vec2, radius: f64) -> Optio
     Some(acc)
 }
 
+/// A lower bound on [`all_in_disc_span`]'s start, without a square root:
+/// the latest of the points' [`entry_lower_bound`]s (each at most its
+/// point's entry, loosened by a relative 1e-9), so at most the first time
+/// all are in. `None` when a point never comes in, and then
+/// [`all_in_disc_span`] is `None` too (that point's `disc_span` is: it is
+/// outside and not closing, or passes wide by far more than rounding).
+#[inline]
+pub fn all_in_disc_lower_bound(points: &[Vec2], v: Vec2, c: Vec2, radius: f64) -> Option<f64> {
+    let mut bound = 0.0f64;
+    for &p in points {
+        bound = bound.max(entry_lower_bound(p, v, c, radius)?);
+    }
+    Some(bound)
+}
+
 /// When, within `[0, horizon]`, every point `centre + R(h) o_k` of a body
 /// turning in place (heading `h0 + omega t`, `omega != 0`) lies in the disc
 /// of `radius` about `c` (the first such span). Point k is inside exactly
@@ -777,6 +792,61 @@ mod tests {
         assert!(
             entered > 20_000 && grazing > 50_000,
             "{entered} entries, {grazing} grazing"
+        );
+    }
+
+    /// The all-in gate never drops a span `all_in_disc_span` finds and is
+    /// never after its start: on 200,000 random bodies of four ground
+    /// points (the foot-bot's layout, at any heading) moving at random,
+    /// half of them with a point grazing the disc to within 1e-12.
+    #[test]
+    fn the_all_in_gate_bounds_the_span() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(21);
+        let ground = [
+            (0.063, 0.0116),
+            (-0.063, 0.0116),
+            (-0.063, -0.0116),
+            (0.063, -0.0116),
+        ];
+        let (mut found, mut grazing) = (0, 0);
+        for k in 0..200_000 {
+            let radius = rng.random_range(0.3..1.0);
+            let c = Vec2::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+            let v = Vec2::new(rng.random_range(-0.3..0.3), rng.random_range(-0.3..0.3));
+            let rot = nalgebra::Rotation2::new(rng.random_range(-4.0..4.0));
+            let mut centre =
+                c + Vec2::new(rng.random_range(-3.0..3.0), rng.random_range(-3.0..3.0));
+            let offsets: Vec<Vec2> = ground.iter().map(|&(x, y)| rot * Vec2::new(x, y)).collect();
+            if k % 2 == 1 && v != Vec2::zeros() {
+                // Point 0 passes the disc's edge within 1e-12, somewhere
+                // along the line ahead.
+                let dir = v.normalize();
+                let side = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
+                let off = Vec2::new(-dir.y, dir.x)
+                    * side
+                    * radius
+                    * (1.0 + rng.random_range(-1e-12..1e-12));
+                centre = c + off - offsets[0] - v * rng.random_range(0.1..100.0);
+                grazing += 1;
+            }
+            let points: Vec<Vec2> = offsets.iter().map(|o| centre + o).collect();
+            let gate = all_in_disc_lower_bound(&points, v, c, radius);
+            if let Some(span) = all_in_disc_span(&points, v, c, radius) {
+                found += 1;
+                let lower = gate.unwrap_or_else(|| {
+                    panic!("gate dropped {points:?} v {v:?} c {c:?} r {radius}")
+                });
+                assert!(
+                    lower <= span.start,
+                    "bound {lower} above start {}",
+                    span.start
+                );
+            }
+        }
+        assert!(
+            found > 10_000 && grazing > 50_000,
+            "{found} spans, {grazing} grazing"
         );
     }
 }

@@ -24,9 +24,10 @@
 use crate::config::SensingModel;
 use crate::event_queue::{Event, EventKey};
 use crate::geometry::{
-    all_in_disc_span, angle_span, below_span, box_entry, capsule_span, disc_contact, disc_span,
-    entry_lower_bound, point_enters_disc, ray_disc_half_width, ray_wall_half_width,
-    turning_all_in_disc_span, wall_contact, wall_distance, Span, Vec2, WALL_NORMALS,
+    all_in_disc_lower_bound, all_in_disc_span, angle_span, below_span, box_entry, capsule_span,
+    disc_contact, disc_span, entry_lower_bound, point_enters_disc, ray_disc_half_width,
+    ray_wall_half_width, turning_all_in_disc_span, wall_contact, wall_distance, Span, Vec2,
+    WALL_NORMALS,
 };
 use crate::grid::Member;
 use crate::ir_ring::Ring;
@@ -79,6 +80,17 @@ impl Cues {
         }
         let t = crate::sim::tick_at_or_after(start, self.period);
         (t <= end).then_some(t)
+    }
+
+    /// How far before a span's start the controller may act on it: a
+    /// sampled controller's tick within `TICK_SLACK` of a tick is that
+    /// tick (`sim::tick_index`), so ten of those slacks (none when exact).
+    pub fn slack(&self) -> f64 {
+        if self.sampled {
+            10.0 * crate::sim::TICK_SLACK * self.period
+        } else {
+            0.0
+        }
     }
 
     /// When the controller finds that a cue holding until `end` (from
@@ -218,15 +230,8 @@ fn rays_meet_wall(
             // slack before it. Such a wall spares
             // the ten rays' reach below.
             let far = ring.s1 * (1.0 + 1e-9);
-            if d > far && rate < 0.0 {
-                let slack = if cues.sampled {
-                    10.0 * crate::sim::TICK_SLACK * cues.period
-                } else {
-                    0.0
-                };
-                if r.t_ref + (far - d) / rate > bound + slack {
-                    return None;
-                }
+            if d > far && rate < 0.0 && r.t_ref + (far - d) / rate > bound + cues.slack() {
+                return None;
             }
             let reach = ring.front_extent(&r.rotation_at(r.t_ref), -n_in);
             cues.when(r.t_ref, below_span(d, rate, reach)?)
@@ -467,7 +472,17 @@ impl Sim<'_> {
                         // and then moved it (a `memcpy`).
                         let mut points = smallvec::SmallVec::<[Vec2; 8]>::new();
                         points.extend(self.ground.iter().map(|o| r.p + rot * o));
-                        all_in_disc_span(&points, v, c, nest_r)
+                        // Gated: an arrival is acted on no earlier than
+                        // its span's start, less a tick's slack, so one
+                        // whose bound is after the best candidate (mostly
+                        // the steering tick or a cell crossing) cannot win
+                        // and its four square roots are spared.
+                        match all_in_disc_lower_bound(&points, v, c, nest_r) {
+                            Some(dt) if (r.t_ref + dt).max(now) <= best.bound() + cues.slack() => {
+                                all_in_disc_span(&points, v, c, nest_r)
+                            }
+                            _ => None,
+                        }
                     };
                     span.and_then(|s| cues.when(r.t_ref, s))
                 };
