@@ -393,8 +393,12 @@ pub fn turning_all_in_disc_span(
 ) -> Option<Span> {
     let d = centre - c;
     let dist = d.norm();
-    let gamma = d.y.atan2(d.x);
-    let mut bans = Vec::with_capacity(offsets.len());
+    // The bearing only when a point bans an arc (most bodies turning away
+    // from the nest have a point that cannot reach it, and return `None`
+    // at once); the same `atan2`, so the same bans. On the stack: a body
+    // has at most 16 ground points (`Config::validate`).
+    let mut gamma = None;
+    let mut bans = smallvec::SmallVec::<[(f64, f64); 16]>::new();
     for o in offsets {
         let rho = o.norm();
         if rho == 0.0 || dist == 0.0 {
@@ -408,6 +412,7 @@ pub fn turning_all_in_disc_span(
             return None;
         }
         if kappa < 1.0 {
+            let gamma = *gamma.get_or_insert_with(|| d.y.atan2(d.x));
             bans.push((gamma - o.y.atan2(o.x), kappa.acos()));
         }
     }
