@@ -734,13 +734,14 @@ impl Sim<'_> {
                 },
             );
         } else {
-            self.aim(i, straight);
+            self.aim(i, straight, goal);
         }
     }
 
     /// Straight at the goal (an obstacle on the way is met at once by the
-    /// predictions).
-    fn aim(&mut self, i: usize, maneuver: Maneuver) {
+    /// predictions). `heading` is the caller's `goal_heading`, the `atan2`
+    /// of this very `d` (same goal, same position now): not taken twice.
+    fn aim(&mut self, i: usize, maneuver: Maneuver, heading: f64) {
         let p = self.world.robots[i].pos(self.now.t);
         let d = self.goal(i) - p;
         let dist = d.norm();
@@ -748,7 +749,7 @@ impl Sim<'_> {
         if dist > 0.0 {
             let m = Motion {
                 v: d * (self.world.speed / dist),
-                heading: d.y.atan2(d.x),
+                heading,
                 omega: 0.0,
                 rot: None,
             };
