@@ -373,7 +373,7 @@ fn trip_plan(
 
 /// How the first look of a trip from the rim ends: by the same-tick race
 /// with `rivals` and the Poisson stream of takers, or as the chase
-/// decided (`Chases::enter`): the item grabbed, or lost at this age.
+/// decided (`Chases::look`): the item grabbed, or lost at this age.
 enum First {
     SameTick(usize),
     Decided(Option<usize>),
@@ -464,14 +464,13 @@ fn after_loss(setup: &Setup, at: usize, rng: &mut Streams) -> Vec<(usize, Step)>
 /// Departures come in bursts (a rise of F, a T3 window), so a robot that
 /// leaves with an item in view often finds others already on their way to
 /// it; the Poisson stream of takers, independent of the capturer, misses
-/// that. Here a departure with an item in view makes for the item of each
-/// open chase with the chance that two robots on the rim, each with an
-/// item in view, have the same one nearest (`TripLegs::same_target`), the
-/// chases in the order they opened; it then races the chase's leader by
-/// their touching ticks (a tie by a fair draw among the tied), and the
-/// loser goes back to Search at the winner's touch. The searchers' share
-/// of the takers stays a Poisson stream (`Layout::searchers_take_rate`),
-/// drawn first: a capture lost to a searcher opens no chase.
+/// that. Here a departure makes for the item of an open chase with the
+/// chance that a robot beside one making for an item has the same one
+/// nearest (`Chases::look`); it then races the chase's leader by their
+/// touching ticks (a tie by a fair coin), and the loser goes back to
+/// Search at the winner's touch. The searchers' share of the takers stays
+/// a Poisson stream (`Layout::searchers_take_rate`), drawn first: a
+/// capture lost to a searcher opens no chase.
 #[derive(Default)]
 struct Chases {
     /// The leader of every chase still open (its touch to come).
