@@ -543,15 +543,23 @@ impl Sim<'_> {
             self.steer(i);
             return;
         }
-        let mut hits = Hits::new();
         if self.world.robots[i].state == State::Capture && self.target_reachable(i) {
             self.dash(i);
-        } else if self.front_lit(i, &mut hits) {
-            let cause = self.front_cause(&hits);
-            self.manoeuvre_on(i, cause, &mut hits);
-        } else {
+        } else if !self.manoeuvre_if_lit(i) {
             self.steer(i);
         }
+    }
+
+    /// If robot `i`'s front cone is lit now, manoeuvres for what lights it
+    /// (on that one reading); whether it did.
+    fn manoeuvre_if_lit(&mut self, i: usize) -> bool {
+        let mut hits = Hits::new();
+        if !self.front_lit(i, &mut hits) {
+            return false;
+        }
+        let cause = self.front_cause(&hits);
+        self.manoeuvre_on(i, cause, &mut hits);
+        true
     }
 
     fn steer_or_dash(&mut self, i: usize) {
@@ -578,11 +586,7 @@ impl Sim<'_> {
     /// Search goes on straight ahead (after a retry, or having lost its
     /// item), unless its front cone is lit.
     fn walk_on(&mut self, i: usize) {
-        let mut hits = Hits::new();
-        if self.front_lit(i, &mut hits) {
-            let cause = self.front_cause(&hits);
-            self.manoeuvre_on(i, cause, &mut hits);
-        } else {
+        if !self.manoeuvre_if_lit(i) {
             let h = wrap(self.world.robots[i].body_heading(self.now.t));
             self.drive(i, h, Maneuver::Cruise);
         }
@@ -823,11 +827,7 @@ impl Sim<'_> {
                 self.drive(i, h, Maneuver::SideStep { until });
             }
             AfterTurn::Goal => {
-                let mut hits = Hits::new();
-                if self.ir() && self.front_lit(i, &mut hits) {
-                    let cause = self.front_cause(&hits);
-                    self.manoeuvre_on(i, cause, &mut hits);
-                } else {
+                if !(self.ir() && self.manoeuvre_if_lit(i)) {
                     self.head_for_goal(i, false, false);
                 }
             }
