@@ -485,6 +485,12 @@ struct Chases {
     joined: usize,
 }
 
+/// The tick of a plan's step `age` ticks into a trip that left at tick
+/// `left`: zero-length legs collapse onto the next tick.
+fn tick_at(left: usize, age: usize) -> usize {
+    left + age.max(1)
+}
+
 /// A robot making for an item in view: when it left, and the ticks of its
 /// plan's delivery and homing steps (its touch and its arrival).
 #[derive(Clone, Copy, Debug)]
@@ -554,8 +560,8 @@ impl Chases {
         let me = Chaser {
             robot,
             left: tick,
-            touch: tick + o.capture.max(1),
-            home: tick + (o.capture + o.delivery).max(1),
+            touch: tick_at(tick, o.capture),
+            home: tick_at(tick, o.capture + o.delivery),
         };
         let Some(k) = joined else {
             self.leaders.push(me);
@@ -818,7 +824,7 @@ pub fn run(cfg: &Config, policy: PolicyKind, setup: &Setup, stride: usize, seed:
                         calendar[t.min(horizon)].retain(|(j, _)| *j != c.robot);
                     }
                     for (age, to) in after_loss(setup, lost - c.left, &mut rng) {
-                        calendar[(c.left + age.max(1)).min(horizon)].push((c.robot, to));
+                        calendar[tick_at(c.left, age).min(horizon)].push((c.robot, to));
                     }
                 }
                 // The robots it held at the rim go in next tick.
@@ -830,8 +836,7 @@ pub fn run(cfg: &Config, policy: PolicyKind, setup: &Setup, stride: usize, seed:
                     !held
                 });
                 for (age, to) in plan {
-                    // Zero-length legs collapse onto the next tick.
-                    calendar[(k + age.max(1)).min(horizon)].push((i, to));
+                    calendar[tick_at(k, age).min(horizon)].push((i, to));
                 }
             }
         }
@@ -995,7 +1000,7 @@ mod tests {
                 continue;
             };
             let beaten = std::mem::take(&mut book.beaten);
-            let touch = tick + 1 + o.capture.max(1);
+            let touch = tick_at(tick + 1, o.capture);
             match (lost_at, beaten.as_slice()) {
                 // Lost, to a searcher or to the leader (at its touch, no
                 // later than its own).
