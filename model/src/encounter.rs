@@ -752,7 +752,7 @@ mod tests {
     /// The spot may be taken while its robot is away only when asked, and
     /// only for the foot-bot: then a return after 64 arrivals (its spot
     /// all but surely taken) is held more often than one at once; without
-    /// the option every lag reads the return at once.
+    /// the option a return meets its spot free whatever the lag.
     #[test]
     fn own_gap_returns_meet_a_filled_gap_only_when_asked() {
         let cfg = Config::from_json(include_str!("../../fixtures/paper-L4.json")).unwrap();
